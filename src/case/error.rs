@@ -1,0 +1,64 @@
+use thiserror::Error;
+
+/// Everything that can be wrong with a case.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum CaseError {
+    /// Occurs when a case file is not valid TOML.
+    #[error("{source_name}: malformed TOML: {message}")]
+    Malformed {
+        /// File name or "--set" for a command-line override.
+        source_name: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// Occurs when a key is not part of the case format (a typo, or a key of another version).
+    #[error("{source_name}: unknown key `{key}`; allowed here: {allowed}")]
+    UnknownKey {
+        /// File name or "--set".
+        source_name: String,
+        /// Dotted path of the key.
+        key: String,
+        /// The keys allowed at that place.
+        allowed: String,
+    },
+    /// Occurs when a value has the wrong type (e.g. a string where a number belongs).
+    #[error("`{field}`: {message}")]
+    WrongType {
+        /// Dotted path of the field.
+        field: String,
+        /// What was expected.
+        message: String,
+    },
+    /// Occurs when a `--set` argument is not of the form `key=value`.
+    #[error("--set `{0}`: expected key=value, e.g. rail.bending_stiffness=1.89e5")]
+    BadOverride(String),
+    /// Occurs when a value is outside its allowed range.
+    #[error("`{field}` = {value}: {allowed}")]
+    OutOfRange {
+        /// Dotted path of the field.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range, in words.
+        allowed: String,
+    },
+    /// Occurs when a case file cannot be read.
+    #[error("cannot read case file {path}: {message}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+}
+
+impl CaseError {
+    pub(crate) fn range(field: impl Into<String>, value: impl ToString, allowed: &str) -> Self {
+        CaseError::OutOfRange {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.to_string(),
+        }
+    }
+}

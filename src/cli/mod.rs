@@ -1,0 +1,104 @@
+//! Command-line interface: argument definitions and one module per command.
+
+mod case_cmd;
+mod modes;
+mod simulate;
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use rocs::case::{Case, CaseError, CaseTree};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit status for invalid input (bad case, bad option): 2, like a usage error.
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit status for a failed run (numerical blow-up, I/O): 1.
+pub const EXIT_FAILURE: u8 = 1;
+
+/// Maps an error to the process exit status.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    if err.downcast_ref::<CaseError>().is_some() {
+        EXIT_BAD_INPUT
+    } else {
+        EXIT_FAILURE
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "rocs",
+    version,
+    about = "Pantograph – rigid overhead conductor rail interaction: simulation and studies",
+    long_about = "rocs simulates a pantograph running under a rigid overhead conductor rail \
+(rigid catenary): a Timoshenko beam on spring-mass supports, a lumped-mass pantograph and a \
+penalty contact, integrated with implicit Newmark steps. It reports the contact force \
+statistics of EN 50317 / EN 50367 on a 20 Hz low-pass filtered force.\n\n\
+Every command works on the embedded reference case (Chen et al., Sustainability 2023, 15, \
+6803) unless you give --case FILE; `rocs case > my.toml` writes it out, commented, to edit.",
+    after_help = "Examples:\n  rocs simulate                          reference case at 90, 120, 150 km/h\n  \
+rocs simulate --speed 100 --set rail.bending_stiffness=1.89e5\n  \
+rocs case > my.toml && rocs simulate --case my.toml --out results\n  \
+rocs modes --speed 90,120,150          why σ grows with speed"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the interaction at one or more speeds; write statistics, time histories and plots.
+    Simulate(simulate::SimulateArgs),
+    /// Print the case as TOML: the commented reference case, or the effective case after
+    /// --case and --set.
+    Case(CaseArgs),
+    /// Natural frequencies of the rail and the pantograph next to the span-passing frequency
+    /// v/L and its harmonics.
+    Modes(modes::ModesArgs),
+}
+
+/// How a command gets its case.
+#[derive(Args, Debug, Clone)]
+pub struct CaseArgs {
+    /// Case file (TOML). Only the keys that differ from the reference case are needed.
+    #[arg(long, value_name = "FILE")]
+    case: Option<PathBuf>,
+    /// Override one value, e.g. --set rail.bending_stiffness=1.89e5 or
+    /// --set pantograph.masses[0]=9.5 (repeatable; applied after --case).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl CaseArgs {
+    /// The merged case tree.
+    pub fn tree(&self, speeds_kmh: &[f64]) -> Result<CaseTree, CaseError> {
+        let mut tree = match &self.case {
+            Some(path) => CaseTree::from_file(path)?,
+            None => CaseTree::reference(),
+        };
+        for s in &self.set {
+            tree.set_assignment(s)?;
+        }
+        if !speeds_kmh.is_empty() {
+            let speeds = speeds_kmh.iter().map(|&v| toml::Value::Float(v)).collect();
+            tree.set("simulation.speeds_kmh", toml::Value::Array(speeds))?;
+        }
+        Ok(tree)
+    }
+
+    /// The validated case.
+    pub fn build(&self, speeds_kmh: &[f64]) -> Result<Case, CaseError> {
+        self.tree(speeds_kmh)?.build()
+    }
+}
+
+/// Parses the command line and runs the command.
+pub fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate(args) => simulate::run(&args)?,
+        Command::Case(args) => case_cmd::run(&args)?,
+        Command::Modes(args) => modes::run(&args)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,418 @@
+//! Linear algebra for the structural matrices.
+//!
+//! The rail is a chain of beam elements, so its matrices are *banded*: with the degrees of
+//! freedom numbered along the line, entry `(i, j)` is zero when `|i − j| > b`, the half-bandwidth
+//! (3 for a planar beam with the axial block numbered apart, see [`crate::mesh::DofMap`]).
+//! A symmetric band matrix is stored as its diagonal plus `b` sub-diagonals, and factorised as
+//! `A = L D Lᵀ` in `O(n b²)` with no fill outside the band. Solving is `O(n b)`.
+//!
+//! Why by hand: the time loop performs two solves per step on a matrix with a few hundred
+//! to a few thousand unknowns and `b = 3`. At that size a general sparse Cholesky (faer's
+//! supernodal or simplicial one) is dominated by index indirection and per-call overhead; a
+//! band solve is a short, branch-free loop over contiguous memory. faer is still used for the
+//! dense eigenproblems of the modal view ([`generalized_eigen`]) and as the reference in tests.
+
+use thiserror::Error;
+
+/// Failures of the band factorisation.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum LinalgError {
+    /// Occurs when a pivot of the `L D Lᵀ` factorisation is not positive: the matrix is singular
+    /// or indefinite (e.g. a structure with an unrestrained rigid-body motion).
+    #[error("matrix is not positive definite: pivot {pivot:e} at equation {equation}")]
+    NotPositiveDefinite {
+        /// Equation (row) index where the pivot failed.
+        equation: usize,
+        /// The offending pivot value.
+        pivot: f64,
+    },
+    /// Occurs when the dense generalised eigenproblem fails (non-positive mass matrix).
+    #[error("eigenvalue problem failed: {0}")]
+    Eigen(String),
+}
+
+/// Symmetric matrix with half-bandwidth `bandwidth`, lower band stored row by row.
+///
+/// Row `i` holds `A[i][i−b..i]` (entries left of column 0 are padding, kept zero) followed by
+/// the diagonal `A[i][i]`, so each row is `b + 1` contiguous values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandMatrix {
+    size: usize,
+    bandwidth: usize,
+    rows: Vec<f64>,
+}
+
+impl BandMatrix {
+    /// A zero `size × size` matrix of half-bandwidth `bandwidth`.
+    pub fn zeros(size: usize, bandwidth: usize) -> Self {
+        Self {
+            size,
+            bandwidth,
+            rows: vec![0.0; size * (bandwidth + 1)],
+        }
+    }
+
+    /// Number of rows (= columns).
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// Half-bandwidth `b`.
+    pub fn bandwidth(&self) -> usize {
+        self.bandwidth
+    }
+
+    fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        let (row, col) = if i >= j { (i, j) } else { (j, i) };
+        let offset = row - col;
+        (row < self.size && offset <= self.bandwidth)
+            .then(|| row * (self.bandwidth + 1) + self.bandwidth - offset)
+    }
+
+    /// Entry `(i, j)`; zero outside the band.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.slot(i, j).map_or(0.0, |s| self.rows[s])
+    }
+
+    /// Adds `value` to entries `(i, j)` and `(j, i)` (one stored value).
+    ///
+    /// # Panics
+    /// If `(i, j)` lies outside the band: the band is sized from the DOF map before assembly,
+    /// so that is a programming error, not bad input.
+    pub fn add(&mut self, i: usize, j: usize, value: f64) {
+        let s = self
+            .slot(i, j)
+            .unwrap_or_else(|| panic!("entry ({i}, {j}) outside the band {}", self.bandwidth));
+        self.rows[s] += value;
+    }
+
+    /// `a·self + b·other`, for matrices of the same shape (e.g. `K + a₀M + a₁C`).
+    pub fn linear_combination(&self, a: f64, other: &BandMatrix, b: f64) -> BandMatrix {
+        assert_eq!((self.size, self.bandwidth), (other.size, other.bandwidth));
+        BandMatrix {
+            size: self.size,
+            bandwidth: self.bandwidth,
+            rows: self
+                .rows
+                .iter()
+                .zip(&other.rows)
+                .map(|(x, y)| a * x + b * y)
+                .collect(),
+        }
+    }
+
+    /// `y ← y + self · x`.
+    pub fn mul_add_into(&self, x: &[f64], y: &mut [f64]) {
+        let b = self.bandwidth;
+        for i in 0..self.size {
+            let row = &self.rows[i * (b + 1)..(i + 1) * (b + 1)];
+            let first = i.saturating_sub(b);
+            let mut acc = row[b] * x[i];
+            for (k, &a) in (first..i).zip(&row[b - (i - first)..b]) {
+                acc += a * x[k];
+                y[k] += a * x[i];
+            }
+            y[i] += acc;
+        }
+    }
+
+    /// `xᵀ · self · x`.
+    pub fn quadratic_form(&self, x: &[f64]) -> f64 {
+        let mut y = vec![0.0; self.size];
+        self.mul_add_into(x, &mut y);
+        x.iter().zip(&y).map(|(a, b)| a * b).sum()
+    }
+
+    /// Dense copy (tests and the modal view).
+    pub fn to_dense(&self) -> Vec<Vec<f64>> {
+        (0..self.size)
+            .map(|i| (0..self.size).map(|j| self.get(i, j)).collect())
+            .collect()
+    }
+
+    /// Factorises `self = L D Lᵀ`.
+    pub fn factorize(&self) -> Result<BandLdlt, LinalgError> {
+        let (n, b) = (self.size, self.bandwidth);
+        // lower[i*b + (b - (i-k))] = L[i][k] for k in i-b..i; diag[i] = D[i].
+        let mut lower = vec![0.0; n * b];
+        let mut diag = vec![0.0; n];
+        let scale = (0..n).map(|i| self.get(i, i).abs()).fold(0.0, f64::max);
+        for i in 0..n {
+            let first = i.saturating_sub(b);
+            // Row i of L: L[i][j] = (A[i][j] − Σ_{k<j} L[i][k] L[j][k] D[k]) / D[j].
+            for j in first..i {
+                let mut s = self.get(i, j);
+                for k in first.max(j.saturating_sub(b))..j {
+                    s -= lower[i * b + b - (i - k)] * lower[j * b + b - (j - k)] * diag[k];
+                }
+                lower[i * b + b - (i - j)] = s / diag[j];
+            }
+            let mut d = self.get(i, i);
+            for k in first..i {
+                let l = lower[i * b + b - (i - k)];
+                d -= l * l * diag[k];
+            }
+            if d.is_nan() || d <= scale * 1e-14 {
+                return Err(LinalgError::NotPositiveDefinite {
+                    equation: i,
+                    pivot: d,
+                });
+            }
+            diag[i] = d;
+        }
+        Ok(BandLdlt {
+            size: n,
+            bandwidth: b,
+            lower,
+            inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
+        })
+    }
+}
+
+/// The factors `L D Lᵀ` of a [`BandMatrix`].
+#[derive(Debug, Clone)]
+pub struct BandLdlt {
+    size: usize,
+    bandwidth: usize,
+    lower: Vec<f64>,
+    inv_diag: Vec<f64>,
+}
+
+impl BandLdlt {
+    /// Number of unknowns.
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// Solves `A x = rhs` in place; allocates nothing.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        let (n, b) = (self.size, self.bandwidth);
+        debug_assert_eq!(x.len(), n);
+        for i in 0..n {
+            let first = i.saturating_sub(b);
+            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
+            let mut s = x[i];
+            for (l, xk) in row.iter().zip(&x[first..i]) {
+                s -= l * xk;
+            }
+            x[i] = s;
+        }
+        for (xi, d) in x.iter_mut().zip(&self.inv_diag) {
+            *xi *= d;
+        }
+        for i in (0..n).rev() {
+            let first = i.saturating_sub(b);
+            let xi = x[i];
+            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
+            for (l, xk) in row.iter().zip(&mut x[first..i]) {
+                *xk -= l * xi;
+            }
+        }
+    }
+}
+
+impl BandLdlt {
+    /// Solves `A x = b` and `A y = c` in place in one sweep. The two substitutions are
+    /// independent dependency chains, so the processor overlaps them: two solves cost little
+    /// more than one (a band solve is latency-bound, not flop-bound).
+    pub fn solve_pair_in_place(&self, x: &mut [f64], y: &mut [f64]) {
+        let (n, b) = (self.size, self.bandwidth);
+        debug_assert!(x.len() == n && y.len() == n);
+        for i in 0..n {
+            let first = i.saturating_sub(b);
+            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
+            let (mut sx, mut sy) = (x[i], y[i]);
+            for ((l, xk), yk) in row.iter().zip(&x[first..i]).zip(&y[first..i]) {
+                sx -= l * xk;
+                sy -= l * yk;
+            }
+            x[i] = sx;
+            y[i] = sy;
+        }
+        for ((xi, yi), d) in x.iter_mut().zip(y.iter_mut()).zip(&self.inv_diag) {
+            *xi *= d;
+            *yi *= d;
+        }
+        for i in (0..n).rev() {
+            let first = i.saturating_sub(b);
+            let (xi, yi) = (x[i], y[i]);
+            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
+            for ((l, xk), yk) in row.iter().zip(&mut x[first..i]).zip(&mut y[first..i]) {
+                *xk -= l * xi;
+                *yk -= l * yi;
+            }
+        }
+    }
+}
+
+/// Solves the generalised symmetric eigenproblem `K φ = ω² M φ` densely (faer), returning the
+/// eigenvalues `ω²` in ascending order and the mass-normalised eigenvectors (one per column of
+/// the returned row-major `Vec<Vec<f64>>`, i.e. `vectors[mode][dof]`).
+///
+/// `M` must be positive definite: with `M = L Lᵀ`, the problem becomes the standard symmetric
+/// `L⁻¹ K L⁻ᵀ ψ = ω² ψ`, `φ = L⁻ᵀ ψ`.
+pub fn generalized_eigen(
+    stiffness: &BandMatrix,
+    mass: &BandMatrix,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), LinalgError> {
+    use faer::{Mat, Side};
+    let n = stiffness.size();
+    let k = Mat::<f64>::from_fn(n, n, |i, j| stiffness.get(i, j));
+    let m = Mat::<f64>::from_fn(n, n, |i, j| mass.get(i, j));
+    let llt = m
+        .llt(Side::Lower)
+        .map_err(|e| LinalgError::Eigen(format!("mass matrix not positive definite: {e:?}")))?;
+    let l = llt.L().to_owned();
+    // A = L⁻¹ K L⁻ᵀ, formed as L⁻¹ (L⁻¹ K)ᵀ since K is symmetric.
+    let mut lk = k.clone();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l.as_ref(),
+        lk.as_mut(),
+        faer::Par::Seq,
+    );
+    let mut a = lk.transpose().to_owned();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+        l.as_ref(),
+        a.as_mut(),
+        faer::Par::Seq,
+    );
+    let a = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (a[(i, j)] + a[(j, i)]));
+    let eig = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| LinalgError::Eigen(format!("{e:?}")))?;
+    let values: Vec<f64> = (0..n).map(|i| eig.S()[i]).collect();
+    // φ = L⁻ᵀ ψ
+    let mut phi = eig.U().to_owned();
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+        l.transpose(),
+        phi.as_mut(),
+        faer::Par::Seq,
+    );
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&x, &y| values[x].total_cmp(&values[y]));
+    Ok((
+        order.iter().map(|&i| values[i]).collect(),
+        order
+            .iter()
+            .map(|&c| (0..n).map(|r| phi[(r, c)]).collect())
+            .collect(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn random_spd_band(n: usize, b: usize, values: &[f64]) -> BandMatrix {
+        // Diagonally dominant symmetric band matrix ⇒ positive definite.
+        let mut a = BandMatrix::zeros(n, b);
+        let mut it = values.iter().cycle();
+        for i in 0..n {
+            for j in i.saturating_sub(b)..i {
+                a.add(i, j, *it.next().unwrap());
+            }
+        }
+        for i in 0..n {
+            let off: f64 = (0..n).filter(|&j| j != i).map(|j| a.get(i, j).abs()).sum();
+            a.add(i, i, off + 1.0 + it.next().unwrap().abs());
+        }
+        a
+    }
+
+    proptest! {
+        #[test]
+        fn band_solve_has_small_residual(
+            n in 1usize..40, b in 0usize..6,
+            values in proptest::collection::vec(-10.0f64..10.0, 64),
+            rhs_seed in proptest::collection::vec(-5.0f64..5.0, 40),
+        ) {
+            let a = random_spd_band(n, b, &values);
+            let rhs: Vec<f64> = (0..n).map(|i| rhs_seed[i % rhs_seed.len()]).collect();
+            let mut x = rhs.clone();
+            a.factorize().unwrap().solve_in_place(&mut x);
+            let mut ax = vec![0.0; n];
+            a.mul_add_into(&x, &mut ax);
+            for (r, f) in ax.iter().zip(&rhs) {
+                prop_assert!((r - f).abs() <= 1e-10 * (1.0 + f.abs()));
+            }
+        }
+
+        #[test]
+        fn band_matvec_equals_dense_matvec(
+            n in 1usize..30, b in 0usize..5,
+            values in proptest::collection::vec(-10.0f64..10.0, 64),
+        ) {
+            let a = random_spd_band(n, b, &values);
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let mut y = vec![0.0; n];
+            a.mul_add_into(&x, &mut y);
+            let dense = a.to_dense();
+            for i in 0..n {
+                let expect: f64 = (0..n).map(|j| dense[i][j] * x[j]).sum();
+                prop_assert!((y[i] - expect).abs() <= 1e-12 * (1.0 + expect.abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn band_solve_matches_faer_dense_solve() {
+        use faer::linalg::solvers::Solve;
+        let a = random_spd_band(50, 3, &[1.5, -2.0, 0.3, 4.0, -0.7, 2.2, 0.1]);
+        let rhs: Vec<f64> = (0..50).map(|i| (i as f64).cos()).collect();
+        let mut x = rhs.clone();
+        a.factorize().unwrap().solve_in_place(&mut x);
+        let dense = faer::Mat::<f64>::from_fn(50, 50, |i, j| a.get(i, j));
+        let b = faer::Mat::<f64>::from_fn(50, 1, |i, _| rhs[i]);
+        let reference = dense.llt(faer::Side::Lower).unwrap().solve(&b);
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - reference[(i, 0)]).abs() < 1e-12, "row {i}");
+        }
+    }
+
+    #[test]
+    fn pair_solve_equals_two_single_solves() {
+        let a = random_spd_band(40, 3, &[2.5, -1.0, 0.3, 0.8, -0.2]);
+        let f = a.factorize().unwrap();
+        let mut x: Vec<f64> = (0..40).map(|i| (i as f64).sin()).collect();
+        let mut y: Vec<f64> = (0..40).map(|i| (i as f64 * 0.3).cos()).collect();
+        let (mut x1, mut y1) = (x.clone(), y.clone());
+        f.solve_in_place(&mut x1);
+        f.solve_in_place(&mut y1);
+        f.solve_pair_in_place(&mut x, &mut y);
+        for i in 0..40 {
+            assert!((x[i] - x1[i]).abs() < 1e-14 && (y[i] - y1[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_reported_with_its_equation() {
+        let mut a = BandMatrix::zeros(3, 1);
+        a.add(0, 0, 1.0);
+        a.add(1, 1, 1.0);
+        a.add(1, 0, 1.0); // rows 0 and 1 equal -> pivot 1 vanishes
+        a.add(2, 2, 1.0);
+        match a.factorize() {
+            Err(LinalgError::NotPositiveDefinite { equation, .. }) => assert_eq!(equation, 1),
+            other => panic!("expected a pivot failure, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn generalized_eigen_of_two_mass_chain() {
+        // m = 1, k = 1 chain fixed at one end: ω² = (3 ∓ √5)/2.
+        let mut k = BandMatrix::zeros(2, 1);
+        k.add(0, 0, 2.0);
+        k.add(1, 0, -1.0);
+        k.add(1, 1, 1.0);
+        let mut m = BandMatrix::zeros(2, 1);
+        m.add(0, 0, 1.0);
+        m.add(1, 1, 1.0);
+        let (w2, phi) = generalized_eigen(&k, &m).unwrap();
+        assert!((w2[0] - (3.0 - 5f64.sqrt()) / 2.0).abs() < 1e-12);
+        assert!((w2[1] - (3.0 + 5f64.sqrt()) / 2.0).abs() < 1e-12);
+        // mass-normalised
+        assert!((m.quadratic_form(&phi[0]) - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,209 @@
+//! Nodes, elements and degree-of-freedom numbering of the rail. No physics here.
+//!
+//! Each node carries three DOFs of a planar beam: axial `u`, vertical `w` (up) and rotation
+//! `θ = dw/dx`. The numbering puts all axial DOFs first and the `(w, θ)` pairs after them, node
+//! by node. In a straight rail the axial and bending blocks do not couple, so this order gives
+//! the global matrices a half-bandwidth of 3 (the element's `(w₁, θ₁, w₂, θ₂)`) instead of the 5
+//! of a node-by-node `(u, w, θ)` order: the band solves cost 40 % less.
+
+use crate::case::Line;
+
+/// A degree of freedom at a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Dof {
+    /// Axial displacement [m].
+    Axial,
+    /// Vertical displacement, positive up [m].
+    Vertical,
+    /// Rotation of the cross-section [rad].
+    Rotation,
+}
+
+/// Two-node beam element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Element {
+    /// Node indices, left then right.
+    pub nodes: [usize; 2],
+    /// Element length [m].
+    pub length: f64,
+}
+
+/// The rail mesh: nodes along `x`, elements between consecutive nodes, supports at nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RailMesh {
+    /// Node coordinates along the line [m], increasing.
+    pub node_x: Vec<f64>,
+    /// Elements in order along the line.
+    pub elements: Vec<Element>,
+    /// Node index of each support, in order.
+    pub support_nodes: Vec<usize>,
+}
+
+impl RailMesh {
+    /// Uniform mesh: `elements_per_span` equal elements in each span.
+    pub fn uniform(line: &Line) -> Self {
+        let per = line.elements_per_span;
+        let n_elements = line.n_spans * per;
+        let h = line.span_length / per as f64;
+        // Nodes at support positions are placed exactly at i · span_length.
+        let node_x = (0..=n_elements)
+            .map(|i| (i / per) as f64 * line.span_length + (i % per) as f64 * h)
+            .collect::<Vec<_>>();
+        let elements = (0..n_elements)
+            .map(|e| Element {
+                nodes: [e, e + 1],
+                length: node_x[e + 1] - node_x[e],
+            })
+            .collect();
+        RailMesh {
+            node_x,
+            elements,
+            support_nodes: (0..=line.n_spans).map(|s| s * per).collect(),
+        }
+    }
+
+    /// Number of nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.node_x.len()
+    }
+
+    /// The element containing `x` and the local coordinate `ξ ∈ [0, 1]` in it; `x` outside the
+    /// rail is clamped to its ends (the contact point never leaves the rail).
+    pub fn locate(&self, x: f64) -> (usize, f64) {
+        let last = self.elements.len() - 1;
+        let e = self
+            .node_x
+            .partition_point(|&nx| nx <= x)
+            .saturating_sub(1)
+            .min(last);
+        let el = &self.elements[e];
+        let xi = ((x - self.node_x[el.nodes[0]]) / el.length).clamp(0.0, 1.0);
+        (e, xi)
+    }
+}
+
+/// Equation number of each (node, DOF), or `None` where the DOF is restrained.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DofMap {
+    equations: Vec<[Option<usize>; 3]>,
+    n_equations: usize,
+}
+
+fn slot(d: Dof) -> usize {
+    match d {
+        Dof::Axial => 0,
+        Dof::Vertical => 1,
+        Dof::Rotation => 2,
+    }
+}
+
+impl DofMap {
+    /// Numbers the free DOFs of `n_nodes` nodes: axial block first, then `(w, θ)` node by node.
+    pub fn new(n_nodes: usize, restrained: &[(usize, Dof)]) -> Self {
+        let mut free = vec![[true; 3]; n_nodes];
+        for &(node, dof) in restrained {
+            free[node][slot(dof)] = false;
+        }
+        let mut equations = vec![[None; 3]; n_nodes];
+        let mut next = 0;
+        for (eq, f) in equations.iter_mut().zip(&free) {
+            if f[0] {
+                eq[0] = Some(next);
+                next += 1;
+            }
+        }
+        for (eq, f) in equations.iter_mut().zip(&free) {
+            for s in 1..3 {
+                if f[s] {
+                    eq[s] = Some(next);
+                    next += 1;
+                }
+            }
+        }
+        DofMap {
+            equations,
+            n_equations: next,
+        }
+    }
+
+    /// The rail's DOF map: axial DOF restrained at the first node (the section's anchor).
+    pub fn rail(mesh: &RailMesh) -> Self {
+        Self::new(mesh.n_nodes(), &[(0, Dof::Axial)])
+    }
+
+    /// Number of free DOFs (unknowns).
+    pub fn n_equations(&self) -> usize {
+        self.n_equations
+    }
+
+    /// Equation number of `dof` at `node`.
+    pub fn equation(&self, node: usize, dof: Dof) -> Option<usize> {
+        self.equations[node][slot(dof)]
+    }
+
+    /// Equations of a beam element in local order `(u₁, w₁, θ₁, u₂, w₂, θ₂)`.
+    pub fn beam_equations(&self, e: &Element) -> [Option<usize>; 6] {
+        let [a, b] = e.nodes.map(|n| self.equations[n]);
+        [a[0], a[1], a[2], b[0], b[1], b[2]]
+    }
+
+    /// Half-bandwidth of matrices assembled from `elements` with this map.
+    pub fn bandwidth(&self, elements: &[Element]) -> usize {
+        elements
+            .iter()
+            .map(|e| {
+                let eqs = self.beam_equations(e);
+                let axial = [eqs[0], eqs[3]].into_iter().flatten();
+                let bending = [eqs[1], eqs[2], eqs[4], eqs[5]].into_iter().flatten();
+                spread(axial).max(spread(bending))
+            })
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+fn spread(eqs: impl Iterator<Item = usize> + Clone) -> usize {
+    let (lo, hi) = eqs.fold((usize::MAX, 0), |(lo, hi), e| (lo.min(e), hi.max(e)));
+    hi.saturating_sub(lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line() -> Line {
+        Line {
+            span_length: 8.0,
+            n_spans: 3,
+            elements_per_span: 4,
+        }
+    }
+
+    #[test]
+    fn supports_sit_on_nodes_at_span_ends() {
+        let m = RailMesh::uniform(&line());
+        assert_eq!(m.n_nodes(), 13);
+        assert_eq!(m.support_nodes, vec![0, 4, 8, 12]);
+        assert_eq!(m.node_x[8], 16.0);
+        assert!(m.elements.iter().all(|e| (e.length - 2.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn locate_finds_element_and_local_coordinate() {
+        let m = RailMesh::uniform(&line());
+        assert_eq!(m.locate(0.0), (0, 0.0));
+        assert_eq!(m.locate(3.0), (1, 0.5));
+        assert_eq!(m.locate(24.0), (11, 1.0));
+        assert_eq!(m.locate(30.0), (11, 1.0));
+    }
+
+    #[test]
+    fn blocked_numbering_gives_bandwidth_three() {
+        let m = RailMesh::uniform(&line());
+        let d = DofMap::rail(&m);
+        assert_eq!(d.n_equations(), 3 * 13 - 1);
+        assert_eq!(d.bandwidth(&m.elements), 3);
+        assert_eq!(d.equation(0, Dof::Axial), None);
+        assert_eq!(d.equation(0, Dof::Vertical), Some(12));
+    }
+}

@@ -1,0 +1,68 @@
+//! Solvers: static equilibrium, natural modes, and the implicit time integration of the
+//! pantograph–rail interaction with the penalty contact solved inside each step.
+//! Solvers return raw results and do no I/O.
+
+pub mod contact;
+pub mod interaction;
+pub mod modal;
+pub mod newmark;
+pub mod statics;
+
+use crate::linalg::LinalgError;
+use thiserror::Error;
+
+/// Failures of the solvers.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum SolveError {
+    /// Occurs when a matrix that must be positive definite is not (an unrestrained structure).
+    #[error(transparent)]
+    Linalg(#[from] LinalgError),
+    /// Occurs when a solver setting is outside its range.
+    #[error("solver setting `{name}` = {value}: must be in {allowed}")]
+    InvalidSetting {
+        /// Setting name.
+        name: String,
+        /// Value given.
+        value: f64,
+        /// Allowed range.
+        allowed: String,
+    },
+    /// Occurs when the time integration blows up: a displacement became non-finite or larger
+    /// than a span length (e.g. a conditionally stable Newmark β with too large a step).
+    #[error(
+        "numerical blow-up at t = {time_s:.6} s, x = {position_m:.3} m: {what}; \
+         try a smaller simulation.time_step or newmark_beta >= newmark_gamma / 2"
+    )]
+    Diverged {
+        /// Time of detection [s].
+        time_s: f64,
+        /// Contact-point position [m].
+        position_m: f64,
+        /// What was found.
+        what: String,
+    },
+}
+
+/// `Σ wᵢ u[eqᵢ]` over the free equations: a displacement interpolated at a point.
+pub(crate) fn gather(equations: &[Option<usize>; 4], weights: &[f64; 4], u: &[f64]) -> f64 {
+    equations
+        .iter()
+        .zip(weights)
+        .filter_map(|(e, w)| e.map(|i| w * u[i]))
+        .sum()
+}
+
+/// `out[eqᵢ] += wᵢ · value`: a point force distributed onto the nodes.
+pub(crate) fn scatter(
+    equations: &[Option<usize>; 4],
+    weights: &[f64; 4],
+    value: f64,
+    out: &mut [f64],
+) {
+    for (e, w) in equations.iter().zip(weights) {
+        if let Some(i) = *e {
+            out[i] += w * value;
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! Newmark time integration of a linear structure `M ü + C u̇ + K u = f(t)`.
+//!
+//! Newmark (1959): `u₁ = u₀ + Δt v₀ + Δt² ((½ − β) a₀ + β a₁)`, `v₁ = v₀ + Δt ((1 − γ) a₀ + γ a₁)`.
+//! Solved for `u₁`, each step is one linear solve with the constant effective matrix
+//! `K̂ = K + a₀ M + a₁ C` (factorised once):
+//! `K̂ u₁ = f₁ + M (a₀ u₀ + a₂ v₀ + a₃ a₀) + C (a₁ u₀ + a₄ v₀ + a₅ a₀)`, with
+//! `a₀ = 1/(βΔt²)`, `a₁ = γ/(βΔt)`, `a₂ = 1/(βΔt)`, `a₃ = 1/(2β) − 1`, `a₄ = γ/β − 1`,
+//! `a₅ = Δt/2 (γ/β − 2)` (Bathe, *Finite Element Procedures*, Table 9.3).
+//! `γ = ½, β = ¼` (average acceleration) is unconditionally stable and conserves the energy of
+//! undamped free vibration exactly.
+//!
+//! The step is split so that a caller can add a load that depends on the unknown solution
+//! (the contact force): [`NewmarkSystem::predict_into`] forms the right-hand side of the known
+//! loads, the caller solves and corrects, and [`NewmarkSystem::advance`] takes the new `u₁`.
+
+use super::SolveError;
+use crate::assembly::Structure;
+use crate::linalg::BandLdlt;
+
+/// Validated Newmark parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewmarkSettings {
+    time_step: f64,
+    gamma: f64,
+    beta: f64,
+}
+
+impl NewmarkSettings {
+    /// Average acceleration (`γ = ½`, `β = ¼`) with time step `time_step` [s] (> 0).
+    pub fn average_acceleration(time_step: f64) -> Result<Self, SolveError> {
+        Self::new(time_step, 0.5, 0.25)
+    }
+
+    /// Any `γ ∈ [½, 1]`, `β ∈ (0, ½]`; unconditionally stable when `2β ≥ γ`.
+    pub fn new(time_step: f64, gamma: f64, beta: f64) -> Result<Self, SolveError> {
+        let bad = |name: &str, value: f64, allowed: &str| SolveError::InvalidSetting {
+            name: name.to_string(),
+            value,
+            allowed: allowed.to_string(),
+        };
+        if !(time_step.is_finite() && time_step > 0.0) {
+            return Err(bad("time_step", time_step, "> 0"));
+        }
+        if !(0.5..=1.0).contains(&gamma) {
+            return Err(bad("newmark_gamma", gamma, "[0.5, 1]"));
+        }
+        if !(beta > 0.0 && beta <= 0.5) {
+            return Err(bad("newmark_beta", beta, "(0, 0.5]"));
+        }
+        Ok(Self {
+            time_step,
+            gamma,
+            beta,
+        })
+    }
+
+    /// Time step [s].
+    pub fn time_step(&self) -> f64 {
+        self.time_step
+    }
+
+    fn coefficients(&self) -> [f64; 6] {
+        let (dt, g, b) = (self.time_step, self.gamma, self.beta);
+        [
+            1.0 / (b * dt * dt),
+            g / (b * dt),
+            1.0 / (b * dt),
+            1.0 / (2.0 * b) - 1.0,
+            g / b - 1.0,
+            dt / 2.0 * (g / b - 2.0),
+        ]
+    }
+}
+
+/// A structure being integrated: its factorised effective matrix and its state.
+#[derive(Debug, Clone)]
+pub struct NewmarkSystem<'s> {
+    structure: &'s Structure,
+    effective: BandLdlt,
+    coefficients: [f64; 6],
+    settings: NewmarkSettings,
+    /// Displacements [m].
+    pub displacement: Vec<f64>,
+    /// Velocities [m/s].
+    pub velocity: Vec<f64>,
+    /// Accelerations [m/s²].
+    pub acceleration: Vec<f64>,
+    mass_part: Vec<f64>,
+    damping_part: Vec<f64>,
+}
+
+impl<'s> NewmarkSystem<'s> {
+    /// Starts at displacement `u0`, at rest, in equilibrium with the loads at `t = 0`
+    /// (so the initial acceleration is zero).
+    pub fn at_rest(
+        structure: &'s Structure,
+        settings: NewmarkSettings,
+        u0: Vec<f64>,
+    ) -> Result<Self, SolveError> {
+        let n = u0.len();
+        Self::with_state(structure, settings, u0, vec![0.0; n], vec![0.0; n])
+    }
+
+    /// Starts from a given state.
+    pub fn with_state(
+        structure: &'s Structure,
+        settings: NewmarkSettings,
+        displacement: Vec<f64>,
+        velocity: Vec<f64>,
+        acceleration: Vec<f64>,
+    ) -> Result<Self, SolveError> {
+        let c = settings.coefficients();
+        let effective = structure
+            .stiffness
+            .linear_combination(1.0, &structure.mass, c[0])
+            .linear_combination(1.0, &structure.damping, c[1])
+            .factorize()?;
+        let n = displacement.len();
+        Ok(Self {
+            structure,
+            effective,
+            coefficients: c,
+            settings,
+            displacement,
+            velocity,
+            acceleration,
+            mass_part: vec![0.0; n],
+            damping_part: vec![0.0; n],
+        })
+    }
+
+    /// `rhs ← load + M (a₀u + a₂v + a₃a) + C (a₁u + a₄v + a₅a)`: the right-hand side of the
+    /// next step for the known loads. Allocates nothing.
+    pub fn predict_into(&mut self, load: &[f64], rhs: &mut [f64]) {
+        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
+        for i in 0..rhs.len() {
+            let (u, v, a) = (self.displacement[i], self.velocity[i], self.acceleration[i]);
+            self.mass_part[i] = a0 * u + a2 * v + a3 * a;
+            self.damping_part[i] = a1 * u + a4 * v + a5 * a;
+        }
+        rhs.copy_from_slice(load);
+        self.structure.mass.mul_add_into(&self.mass_part, rhs);
+        self.structure.damping.mul_add_into(&self.damping_part, rhs);
+    }
+
+    /// Solves `K̂ x = rhs` in place.
+    pub fn solve_in_place(&self, rhs: &mut [f64]) {
+        self.effective.solve_in_place(rhs);
+    }
+
+    /// Solves `K̂ x = b` and `K̂ y = c` in place, in one sweep.
+    pub fn solve_pair_in_place(&self, x: &mut [f64], y: &mut [f64]) {
+        self.effective.solve_pair_in_place(x, y);
+    }
+
+    /// Accepts `u₁` as the new displacement and updates velocity and acceleration.
+    pub fn advance(&mut self, new_displacement: &[f64]) {
+        let [a0, _, a2, a3, _, _] = self.coefficients;
+        let (dt, gamma) = (self.settings.time_step, self.settings.gamma);
+        for i in 0..new_displacement.len() {
+            let u1 = new_displacement[i];
+            let a1 = a0 * (u1 - self.displacement[i])
+                - a2 * self.velocity[i]
+                - a3 * self.acceleration[i];
+            self.velocity[i] += dt * ((1.0 - gamma) * self.acceleration[i] + gamma * a1);
+            self.acceleration[i] = a1;
+            self.displacement[i] = u1;
+        }
+    }
+
+    /// Kinetic energy `½ vᵀ M v` [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * self.structure.mass.quadratic_form(&self.velocity)
+    }
+
+    /// Strain energy `½ uᵀ K u` [J].
+    pub fn strain_energy(&self) -> f64 {
+        0.5 * self.structure.stiffness.quadratic_form(&self.displacement)
+    }
+}
