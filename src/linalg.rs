@@ -104,12 +104,13 @@ impl BandMatrix {
 
     /// `y ← y + self · x`.
     pub fn mul_add_into(&self, x: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.size && y.len() == self.size);
         let b = self.bandwidth;
-        for i in 0..self.size {
-            let row = &self.rows[i * (b + 1)..(i + 1) * (b + 1)];
+        for (i, row) in self.rows.chunks_exact(b + 1).enumerate() {
             let first = i.saturating_sub(b);
             let mut acc = row[b] * x[i];
-            for (k, &a) in (first..i).zip(&row[b - (i - first)..b]) {
+            for k in first..i {
+                let a = row[b - (i - k)];
                 acc += a * x[k];
                 y[k] += a * x[i];
             }
@@ -161,12 +162,112 @@ impl BandMatrix {
             }
             diag[i] = d;
         }
+        // Lᵀ by rows too, so that the backward sweep is also a contiguous dot product:
+        // upper[i*b + d] = L[i+1+d][i].
+        let mut upper = vec![0.0; n * b];
+        for i in 0..n {
+            for d in 0..b {
+                let k = i + 1 + d;
+                if k < n {
+                    upper[i * b + d] = lower[k * b + b - (k - i)];
+                }
+            }
+        }
         Ok(BandLdlt {
             size: n,
             bandwidth: b,
             lower,
+            upper,
             inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
         })
+    }
+}
+
+/// A pair of symmetric band matrices `(A, B)` stored for the product `y ← y + A x + B z`:
+/// each row holds its full band `i−b..=i+b` of both matrices, so every output is a dot product
+/// and rows do not depend on each other (the symmetric storage would make each row update
+/// its predecessors' outputs, a chain through memory).
+#[derive(Debug, Clone)]
+pub struct BandPairOperator {
+    size: usize,
+    bandwidth: usize,
+    // Row i: [A[i][i−b..=i+b], B[i][i−b..=i+b]], zero outside the matrix.
+    rows: Vec<f64>,
+}
+
+impl BandPairOperator {
+    /// Stores `a` and `b` (same size and bandwidth) for [`BandPairOperator::mul_add_into`].
+    pub fn new(a: &BandMatrix, b: &BandMatrix) -> Self {
+        assert_eq!((a.size, a.bandwidth), (b.size, b.bandwidth));
+        let (n, w) = (a.size, a.bandwidth);
+        let width = 2 * w + 1;
+        let mut rows = vec![0.0; n * 2 * width];
+        for i in 0..n {
+            for (m, matrix) in [a, b].into_iter().enumerate() {
+                for d in 0..width {
+                    let j = i as isize + d as isize - w as isize;
+                    if (0..n as isize).contains(&j) {
+                        rows[(2 * i + m) * width + d] = matrix.get(i, j as usize);
+                    }
+                }
+            }
+        }
+        Self {
+            size: n,
+            bandwidth: w,
+            rows,
+        }
+    }
+
+    /// `y ← y + A x + B z`.
+    pub fn mul_add_into(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.size && z.len() == self.size && y.len() == self.size);
+        match self.bandwidth {
+            1 => self.kernel::<3>(x, z, y),
+            3 => self.kernel::<7>(x, z, y),
+            _ => self.edges(0..self.size, x, z, y),
+        }
+    }
+
+    /// Rows whose band reaches past the matrix edge (or any rows, for an unusual bandwidth).
+    fn edges(&self, rows: std::ops::Range<usize>, x: &[f64], z: &[f64], y: &mut [f64]) {
+        let (n, w) = (self.size, self.bandwidth);
+        let width = 2 * w + 1;
+        for i in rows {
+            let (ra, rb) = self.rows[2 * i * width..(2 * i + 2) * width].split_at(width);
+            let mut acc = 0.0;
+            for d in 0..width {
+                let j = i + d;
+                if j >= w && j - w < n {
+                    acc += ra[d] * x[j - w] + rb[d] * z[j - w];
+                }
+            }
+            y[i] += acc;
+        }
+    }
+
+    fn kernel<const W: usize>(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+        let (n, w) = (self.size, self.bandwidth);
+        if n < W {
+            return self.edges(0..n, x, z, y);
+        }
+        self.edges(0..w, x, z, y);
+        for i in w..n - w {
+            let ra: &[f64; W] = self.rows[2 * i * W..(2 * i + 1) * W]
+                .try_into()
+                .expect("row");
+            let rb: &[f64; W] = self.rows[(2 * i + 1) * W..(2 * i + 2) * W]
+                .try_into()
+                .expect("row");
+            let xs: &[f64; W] = x[i - w..i - w + W].try_into().expect("band");
+            let zs: &[f64; W] = z[i - w..i - w + W].try_into().expect("band");
+            let mut acc = 0.0;
+            for d in 0..W {
+                acc += ra[d] * xs[d] + rb[d] * zs[d];
+            }
+            y[i] += acc;
+        }
+        self.edges(n - w..n, x, z, y);
     }
 }
 
@@ -176,6 +277,7 @@ pub struct BandLdlt {
     size: usize,
     bandwidth: usize,
     lower: Vec<f64>,
+    upper: Vec<f64>,
     inv_diag: Vec<f64>,
 }
 
@@ -187,60 +289,179 @@ impl BandLdlt {
 
     /// Solves `A x = rhs` in place; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
-        let (n, b) = (self.size, self.bandwidth);
-        debug_assert_eq!(x.len(), n);
-        for i in 0..n {
-            let first = i.saturating_sub(b);
-            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
-            let mut s = x[i];
-            for (l, xk) in row.iter().zip(&x[first..i]) {
-                s -= l * xk;
-            }
-            x[i] = s;
-        }
-        for (xi, d) in x.iter_mut().zip(&self.inv_diag) {
-            *xi *= d;
-        }
-        for i in (0..n).rev() {
-            let first = i.saturating_sub(b);
-            let xi = x[i];
-            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
-            for (l, xk) in row.iter().zip(&mut x[first..i]) {
-                *xk -= l * xi;
-            }
-        }
+        self.solve_many([x]);
     }
-}
 
-impl BandLdlt {
     /// Solves `A x = b` and `A y = c` in place in one sweep. The two substitutions are
     /// independent dependency chains, so the processor overlaps them: two solves cost little
     /// more than one (a band solve is latency-bound, not flop-bound).
     pub fn solve_pair_in_place(&self, x: &mut [f64], y: &mut [f64]) {
+        self.solve_many([x, y]);
+    }
+
+    /// Solves `A x = rhs` in place for a right-hand side that is zero outside `nonzero`, and
+    /// returns the rows where the solution is not negligible; `x` is left zero elsewhere.
+    ///
+    /// The inverse of a band matrix decays away from the diagonal, very fast for the Newmark
+    /// effective matrix (the `M/Δt²` term dominates at the scale of an element), so the
+    /// response to a point load is confined to a few elements. The sweeps stop once `b`
+    /// consecutive values have fallen below `1e-20` of the largest: what is dropped is far
+    /// below rounding, and the cost is that of a few dozen rows instead of the whole matrix.
+    pub fn solve_local_in_place(
+        &self,
+        x: &mut [f64],
+        nonzero: std::ops::Range<usize>,
+    ) -> std::ops::Range<usize> {
+        const NEGLIGIBLE: f64 = 1e-20;
         let (n, b) = (self.size, self.bandwidth);
-        debug_assert!(x.len() == n && y.len() == n);
-        for i in 0..n {
-            let first = i.saturating_sub(b);
-            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
-            let (mut sx, mut sy) = (x[i], y[i]);
-            for ((l, xk), yk) in row.iter().zip(&x[first..i]).zip(&y[first..i]) {
-                sx -= l * xk;
-                sy -= l * yk;
+        assert!(x.len() == n && nonzero.end <= n);
+        let first = nonzero.start;
+        let mut end = n;
+        let (mut largest, mut small_run) = (0.0f64, 0);
+        for i in first..n {
+            let mut s = x[i];
+            for k in first.max(i.saturating_sub(b))..i {
+                s -= self.lower[i * b + b - (i - k)] * x[k];
             }
-            x[i] = sx;
-            y[i] = sy;
+            x[i] = s;
+            largest = largest.max(s.abs());
+            small_run = if s.abs() <= NEGLIGIBLE * largest {
+                small_run + 1
+            } else {
+                0
+            };
+            if i >= nonzero.end && small_run > b {
+                end = i + 1;
+                break;
+            }
         }
-        for ((xi, yi), d) in x.iter_mut().zip(y.iter_mut()).zip(&self.inv_diag) {
-            *xi *= d;
-            *yi *= d;
+        for i in first..end {
+            x[i] *= self.inv_diag[i];
         }
-        for i in (0..n).rev() {
-            let first = i.saturating_sub(b);
-            let (xi, yi) = (x[i], y[i]);
-            let row = &self.lower[i * b + b - (i - first)..(i + 1) * b];
-            for ((l, xk), yk) in row.iter().zip(&mut x[first..i]).zip(&mut y[first..i]) {
-                *xk -= l * xi;
-                *yk -= l * yi;
+        let mut start = 0;
+        (largest, small_run) = (0.0, 0);
+        for i in (0..end).rev() {
+            let mut s = x[i];
+            for d in (0..b).filter(|d| i + 1 + d < end) {
+                s -= self.upper[i * b + d] * x[i + 1 + d];
+            }
+            x[i] = s;
+            largest = largest.max(s.abs());
+            small_run = if s.abs() <= NEGLIGIBLE * largest {
+                small_run + 1
+            } else {
+                0
+            };
+            if i < first && small_run > b {
+                start = i;
+                break;
+            }
+        }
+        start..end
+    }
+
+    fn solve_many<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
+        assert!(vs.iter().all(|v| v.len() == self.size));
+        match self.bandwidth {
+            1 => self.substitute::<1, R>(&mut vs),
+            3 => self.substitute::<3, R>(&mut vs),
+            _ => {
+                self.forward_rows(0..self.size, &mut vs);
+                self.scale(&mut vs);
+                self.backward_rows((0..self.size).rev(), &mut vs);
+            }
+        }
+    }
+
+    /// Forward substitution `L y = b` on the given rows, any bandwidth.
+    fn forward_rows<const R: usize>(&self, rows: std::ops::Range<usize>, vs: &mut [&mut [f64]; R]) {
+        let b = self.bandwidth;
+        for i in rows {
+            for v in vs.iter_mut() {
+                let mut s = v[i];
+                for k in i.saturating_sub(b)..i {
+                    s -= self.lower[i * b + b - (i - k)] * v[k];
+                }
+                v[i] = s;
+            }
+        }
+    }
+
+    /// Backward substitution `Lᵀ x = y` on the given rows (in the order given), any bandwidth.
+    fn backward_rows<const R: usize>(
+        &self,
+        rows: impl Iterator<Item = usize>,
+        vs: &mut [&mut [f64]; R],
+    ) {
+        let (n, b) = (self.size, self.bandwidth);
+        for i in rows {
+            for v in vs.iter_mut() {
+                let mut s = v[i];
+                for d in (0..b).rev().filter(|d| i + 1 + d < n) {
+                    s -= self.upper[i * b + d] * v[i + 1 + d];
+                }
+                v[i] = s;
+            }
+        }
+    }
+
+    fn scale<const R: usize>(&self, vs: &mut [&mut [f64]; R]) {
+        for v in vs.iter_mut() {
+            for (x, d) in v.iter_mut().zip(&self.inv_diag) {
+                *x *= d;
+            }
+        }
+    }
+
+    /// Both sweeps with a fixed bandwidth `B`, so that the inner loops unroll; the first and
+    /// last `B` rows, whose band leaves the matrix, go through the general loops.
+    fn substitute<const B: usize, const R: usize>(&self, vs: &mut [&mut [f64]; R]) {
+        let n = self.size;
+        if n <= 2 * B {
+            self.forward_rows(0..n, vs);
+            self.scale(vs);
+            return self.backward_rows((0..n).rev(), vs);
+        }
+        // The last B solved values of each vector ride along in registers (`window`), so a
+        // row waits on one multiply-add, not on a store and a reload of the row before.
+        self.forward_rows(0..B, vs);
+        let mut window = [[0.0; B]; R];
+        for (w, v) in window.iter_mut().zip(vs.iter()) {
+            w.copy_from_slice(&v[..B]);
+        }
+        for i in B..n {
+            let l: &[f64; B] = self.lower[i * B..(i + 1) * B].try_into().expect("row of L");
+            for (w, v) in window.iter_mut().zip(vs.iter_mut()) {
+                let mut s = v[i];
+                for d in 0..B {
+                    s -= l[d] * w[d];
+                }
+                v[i] = s;
+                for d in 1..B {
+                    w[d - 1] = w[d];
+                }
+                w[B - 1] = s;
+            }
+        }
+        self.scale(vs);
+        self.backward_rows((n - B..n).rev(), vs);
+        for (w, v) in window.iter_mut().zip(vs.iter()) {
+            w.copy_from_slice(&v[n - B..]);
+        }
+        for i in (0..n - B).rev() {
+            let u: &[f64; B] = self.upper[i * B..(i + 1) * B]
+                .try_into()
+                .expect("row of Lᵀ");
+            for (w, v) in window.iter_mut().zip(vs.iter_mut()) {
+                let mut s = v[i];
+                for d in (0..B).rev() {
+                    s -= u[d] * w[d];
+                }
+                v[i] = s;
+                for d in (1..B).rev() {
+                    w[d] = w[d - 1];
+                }
+                w[0] = s;
             }
         }
     }
@@ -356,6 +577,27 @@ mod tests {
         }
     }
 
+    proptest! {
+        #[test]
+        fn pair_operator_equals_two_matvecs(
+            n in 1usize..30, b in 0usize..5,
+            values in proptest::collection::vec(-10.0f64..10.0, 64),
+        ) {
+            let a = random_spd_band(n, b, &values);
+            let c = random_spd_band(n, b, &values[7..]);
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+            let mut expect = vec![1.0; n];
+            a.mul_add_into(&x, &mut expect);
+            c.mul_add_into(&z, &mut expect);
+            let mut y = vec![1.0; n];
+            BandPairOperator::new(&a, &c).mul_add_into(&x, &z, &mut y);
+            for i in 0..n {
+                prop_assert!((y[i] - expect[i]).abs() <= 1e-12 * (1.0 + expect[i].abs()));
+            }
+        }
+    }
+
     #[test]
     fn band_solve_matches_faer_dense_solve() {
         use faer::linalg::solvers::Solve;
@@ -383,6 +625,34 @@ mod tests {
         f.solve_pair_in_place(&mut x, &mut y);
         for i in 0..40 {
             assert!((x[i] - x1[i]).abs() < 1e-14 && (y[i] - y1[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn local_solve_of_a_point_load_matches_the_full_solve() {
+        // A strongly diagonal matrix, like the Newmark effective one: fast decay.
+        let mut a = BandMatrix::zeros(300, 3);
+        for i in 0..300 {
+            a.add(i, i, 40.0);
+            for k in i.saturating_sub(3)..i {
+                a.add(i, k, -1.0 - 0.1 * (k % 3) as f64);
+            }
+        }
+        let f = a.factorize().unwrap();
+        let mut full = vec![0.0; 300];
+        full[150] = 1.0;
+        full[151] = 0.5;
+        let mut local = full.clone();
+        f.solve_in_place(&mut full);
+        let support = f.solve_local_in_place(&mut local, 150..152);
+        assert!(support.len() < 150, "{support:?}");
+        for i in 0..300 {
+            assert!(
+                (local[i] - full[i]).abs() <= 1e-14 * full[150].abs(),
+                "row {i}: {} vs {} {support:?}",
+                local[i],
+                full[i]
+            );
         }
     }
 

@@ -131,6 +131,14 @@ impl DofMap {
         Self::new(mesh.n_nodes(), &[(0, Dof::Axial)])
     }
 
+    /// The rail's DOF map for the vertical problem alone: every axial DOF restrained. Exact
+    /// when the axial block decouples (a straight rail under vertical loads, see
+    /// [`crate::assembly::RailModel::axial_decoupled`]): the axial response is then zero.
+    pub fn rail_vertical(mesh: &RailMesh) -> Self {
+        let restrained: Vec<_> = (0..mesh.n_nodes()).map(|n| (n, Dof::Axial)).collect();
+        Self::new(mesh.n_nodes(), &restrained)
+    }
+
     /// Number of free DOFs (unknowns).
     pub fn n_equations(&self) -> usize {
         self.n_equations

@@ -54,6 +54,48 @@ impl RailModel {
         )
     }
 
+    /// Builds the rail of `case` for the vertical problem: without its axial DOFs when they
+    /// decouple (always for a straight rail), which removes a third of the unknowns from
+    /// every time step without changing the result.
+    pub fn vertical_from_case(case: &Case) -> Self {
+        let full = Self::from_case(case);
+        if !full.axial_decoupled() {
+            return full;
+        }
+        let dofs = DofMap::rail_vertical(&full.mesh);
+        Self::assemble(
+            full.mesh,
+            dofs,
+            &case.rail,
+            &case.supports,
+            case.damping,
+            case.simulation.gravity,
+        )
+    }
+
+    /// Whether the axial DOFs neither couple to the others in `M`, `C`, `K` nor carry load.
+    pub fn axial_decoupled(&self) -> bool {
+        let n = self.dofs.n_equations();
+        let mut axial = vec![false; n];
+        for node in 0..self.mesh.n_nodes() {
+            if let Some(i) = self.dofs.equation(node, Dof::Axial) {
+                axial[i] = true;
+            }
+        }
+        let s = &self.structure;
+        let b = s.stiffness.bandwidth();
+        (0..n).filter(|&i| axial[i]).all(|i| {
+            s.gravity_load[i] == 0.0
+                && (i.saturating_sub(b)..n.min(i + b + 1))
+                    .filter(|&j| !axial[j])
+                    .all(|j| {
+                        [&s.stiffness, &s.mass, &s.damping]
+                            .iter()
+                            .all(|m| m.get(i, j) == 0.0)
+                    })
+        })
+    }
+
     /// Assembles a rail on any mesh and DOF map (e.g. with restrained supports, for tests).
     /// `supports[i]` acts on the vertical DOF of `mesh.support_nodes[i]`.
     pub fn assemble(
@@ -125,6 +167,37 @@ impl RailModel {
             beam::hermite(xi, el.length),
         )
     }
+
+    /// Vertical displacement at `x` of the displacement vector `u` [m].
+    pub fn displacement_at(&self, x: f64, u: &[f64]) -> f64 {
+        let (eqs, weights) = self.interpolation(x);
+        gather(&eqs, &weights, u)
+    }
+
+    /// Adds a vertical point force `force` [N] (up positive) at `x` to the load vector, as
+    /// consistent nodal forces.
+    pub fn add_point_load(&self, x: f64, force: f64, load: &mut [f64]) {
+        let (eqs, weights) = self.interpolation(x);
+        scatter(&eqs, &weights, force, load);
+    }
+}
+
+/// `Σ wᵢ u[eqᵢ]` over the free equations: a displacement interpolated at a point.
+pub fn gather(equations: &[Option<usize>; 4], weights: &[f64; 4], u: &[f64]) -> f64 {
+    equations
+        .iter()
+        .zip(weights)
+        .filter_map(|(e, w)| e.map(|i| w * u[i]))
+        .sum()
+}
+
+/// `out[eqᵢ] += wᵢ · value`: a point force distributed onto the nodes.
+pub fn scatter(equations: &[Option<usize>; 4], weights: &[f64; 4], value: f64, out: &mut [f64]) {
+    for (e, w) in equations.iter().zip(weights) {
+        if let Some(i) = *e {
+            out[i] += w * value;
+        }
+    }
 }
 
 /// Assembles the pantograph chain: DOF `i` is mass `i` (0 the panhead), spring/damper `i`
@@ -163,6 +236,31 @@ mod tests {
         assert_eq!(s.stiffness.get(2, 2), 6754.0 + 40687.0);
         assert_eq!(s.stiffness.get(2, 0), 0.0);
         assert_eq!(s.damping.get(2, 2), 0.2 + 1.14);
+    }
+
+    #[test]
+    fn straight_rail_is_axially_decoupled_and_the_vertical_model_drops_the_axial_dofs() {
+        let case = Case::reference();
+        let full = RailModel::from_case(&case);
+        assert!(full.axial_decoupled());
+        let vertical = RailModel::vertical_from_case(&case);
+        assert_eq!(vertical.dofs.n_equations(), 2 * full.mesh.n_nodes());
+        // Same vertical static response with and without the axial block.
+        let u_full =
+            crate::solver::statics::displacement(&full.structure, &full.structure.gravity_load)
+                .unwrap();
+        let u_vert = crate::solver::statics::displacement(
+            &vertical.structure,
+            &vertical.structure.gravity_load,
+        )
+        .unwrap();
+        for x in [0.0, 3.3, 100.0, 240.0] {
+            let (a, b) = (
+                full.displacement_at(x, &u_full),
+                vertical.displacement_at(x, &u_vert),
+            );
+            assert!((a - b).abs() < 1e-12 * a.abs(), "{a} {b}");
+        }
     }
 
     #[test]

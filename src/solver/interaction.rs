@@ -4,17 +4,18 @@
 //! Per step (all buffers allocated once, before the loop):
 //! 1. rail: `K̂ u* = r̂` (known loads: gravity and the inertia/damping terms of the last state),
 //!    and `K̂ s = N(x)`, the rail's response to a unit contact force at `x = v t`; the rail's
-//!    compliance at the contact point is `g = N(x)ᵀ s`;
+//!    compliance at the contact point is `g = N(x)ᵀ s`. `s` is confined to a few elements
+//!    around the contact point, so it is solved locally ([`crate::linalg::BandLdlt::solve_local_in_place`]);
 //! 2. pantograph: `K̂ₚ z* = r̂ₚ` with `F₀` on the panhead; its compliance `h = (K̂ₚ⁻¹)₀₀` is constant;
 //! 3. the contact force `f` from the condensed penalty law, then `u = u* + f s`, `z = z* − f K̂ₚ⁻¹e₁`.
 //!
-//! The cost is two band solves of the rail (done as one paired sweep) and three band mat-vecs (`M`, `C` and the
-//! predictor) per step; the pantograph's ≤ 4 DOFs are negligible.
+//! The cost per step is one full band solve of the rail, one local solve, and one fused
+//! band product `M p + C q` for the predictor; the pantograph's ≤ 4 DOFs are negligible.
 
 use super::contact::PenaltyContact;
 use super::newmark::{NewmarkSettings, NewmarkSystem};
-use super::{gather, scatter, statics, SolveError};
-use crate::assembly::{pantograph_structure, RailModel, Structure};
+use super::{statics, SolveError};
+use crate::assembly::{gather, pantograph_structure, scatter, RailModel, Structure};
 use crate::case::Case;
 use crate::mesh::Dof;
 
@@ -55,7 +56,7 @@ impl Interaction {
     /// Assembles the case and solves the standstill equilibrium.
     pub fn new(case: &Case) -> Result<Self, SolveError> {
         Self::from_parts(
-            RailModel::from_case(case),
+            RailModel::vertical_from_case(case),
             pantograph_structure(&case.pantograph),
             case.contact_stiffness,
             case.pantograph.static_force,
@@ -177,6 +178,7 @@ impl Interaction {
 
         let mut rail_free = vec![0.0; n];
         let mut rail_unit = vec![0.0; n];
+        let mut unit_support = 0..0;
         let mut pan_free = vec![0.0; n_pan];
         for step in 1..=n_steps {
             let t = step as f64 * dt;
@@ -184,9 +186,15 @@ impl Interaction {
             let (eqs, weights) = self.rail.interpolation(x);
 
             rail.predict_into(&self.rail.structure.gravity_load, &mut rail_free);
-            rail_unit.fill(0.0);
+            rail.solve_in_place(&mut rail_free);
+            rail_unit[unit_support.clone()].fill(0.0);
             scatter(&eqs, &weights, 1.0, &mut rail_unit);
-            rail.solve_pair_in_place(&mut rail_free, &mut rail_unit);
+            let loaded = eqs.iter().flatten();
+            let (lo, hi) = (
+                *loaded.clone().min().expect("a free DOF"),
+                *loaded.max().expect("a free DOF"),
+            );
+            unit_support = rail.solve_local_in_place(&mut rail_unit, lo..hi + 1);
             pan.predict_into(&pan_load, &mut pan_free);
             pan.solve_in_place(&mut pan_free);
 
@@ -196,8 +204,8 @@ impl Interaction {
                 pan_unit[0],
                 gather(&eqs, &weights, &rail_unit),
             );
-            for (u, s) in rail_free.iter_mut().zip(&rail_unit) {
-                *u += f * s;
+            for i in unit_support.clone() {
+                rail_free[i] += f * rail_unit[i];
             }
             for (z, s) in pan_free.iter_mut().zip(&pan_unit) {
                 *z -= f * s;

@@ -43,26 +43,3 @@ pub enum SolveError {
         what: String,
     },
 }
-
-/// `Σ wᵢ u[eqᵢ]` over the free equations: a displacement interpolated at a point.
-pub(crate) fn gather(equations: &[Option<usize>; 4], weights: &[f64; 4], u: &[f64]) -> f64 {
-    equations
-        .iter()
-        .zip(weights)
-        .filter_map(|(e, w)| e.map(|i| w * u[i]))
-        .sum()
-}
-
-/// `out[eqᵢ] += wᵢ · value`: a point force distributed onto the nodes.
-pub(crate) fn scatter(
-    equations: &[Option<usize>; 4],
-    weights: &[f64; 4],
-    value: f64,
-    out: &mut [f64],
-) {
-    for (e, w) in equations.iter().zip(weights) {
-        if let Some(i) = *e {
-            out[i] += w * value;
-        }
-    }
-}

@@ -15,7 +15,7 @@
 
 use super::SolveError;
 use crate::assembly::Structure;
-use crate::linalg::BandLdlt;
+use crate::linalg::{BandLdlt, BandPairOperator};
 
 /// Validated Newmark parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,6 +77,7 @@ impl NewmarkSettings {
 pub struct NewmarkSystem<'s> {
     structure: &'s Structure,
     effective: BandLdlt,
+    inertia_and_damping: BandPairOperator,
     coefficients: [f64; 6],
     settings: NewmarkSettings,
     /// Displacements [m].
@@ -119,6 +120,7 @@ impl<'s> NewmarkSystem<'s> {
         Ok(Self {
             structure,
             effective,
+            inertia_and_damping: BandPairOperator::new(&structure.mass, &structure.damping),
             coefficients: c,
             settings,
             displacement,
@@ -139,8 +141,8 @@ impl<'s> NewmarkSystem<'s> {
             self.damping_part[i] = a1 * u + a4 * v + a5 * a;
         }
         rhs.copy_from_slice(load);
-        self.structure.mass.mul_add_into(&self.mass_part, rhs);
-        self.structure.damping.mul_add_into(&self.damping_part, rhs);
+        self.inertia_and_damping
+            .mul_add_into(&self.mass_part, &self.damping_part, rhs);
     }
 
     /// Solves `K̂ x = rhs` in place.
@@ -151,6 +153,16 @@ impl<'s> NewmarkSystem<'s> {
     /// Solves `K̂ x = b` and `K̂ y = c` in place, in one sweep.
     pub fn solve_pair_in_place(&self, x: &mut [f64], y: &mut [f64]) {
         self.effective.solve_pair_in_place(x, y);
+    }
+
+    /// Solves `K̂ x = rhs` in place for a right-hand side that is zero outside `nonzero`; returns
+    /// the rows where the solution is not negligible (see [`BandLdlt::solve_local_in_place`]).
+    pub fn solve_local_in_place(
+        &self,
+        rhs: &mut [f64],
+        nonzero: std::ops::Range<usize>,
+    ) -> std::ops::Range<usize> {
+        self.effective.solve_local_in_place(rhs, nonzero)
     }
 
     /// Accepts `u₁` as the new displacement and updates velocity and acceleration.

@@ -1,0 +1,241 @@
+//! The `rocs` binary end to end: outputs, exit codes, and one clear error per class of bad
+//! input with no partial outputs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn rocs(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rocs"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("rocs runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A short line so that the runs take milliseconds.
+const SHORT: [&str; 6] = [
+    "--set",
+    "line.n_spans=10",
+    "--set",
+    "evaluation.first_span=4",
+    "--set",
+    "evaluation.last_span=7",
+];
+
+#[test]
+fn simulate_writes_summary_csv_and_plots() {
+    let dir = scratch("simulate_outputs");
+    let mut args = vec!["simulate", "--speed", "90,150", "--out", "res"];
+    args.extend(SHORT);
+    let out = rocs(&args, &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("σ [N]") && stdout.contains("150"),
+        "{stdout}"
+    );
+    let res = dir.join("res");
+    for f in [
+        "summary.json",
+        "contact_force_90.csv",
+        "contact_force_150.csv",
+        "contact_force.svg",
+        "contact_force.png",
+        "statistics.svg",
+        "statistics.png",
+    ] {
+        assert!(res.join(f).is_file(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(res.join("contact_force_90.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "time_s,position_m,contact_force_raw_N,contact_force_filtered_N,rail_displacement_at_contact_m,panhead_displacement_m"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["speeds"][1]["speed_kmh"], 150.0);
+    assert!(summary["speeds"][0]["std_N"].as_f64().unwrap() > 0.0);
+    assert_eq!(summary["case"]["line"]["n_spans"], 10);
+    assert!(summary["rocs_version"].is_string());
+}
+
+#[test]
+fn case_prints_the_commented_reference_case_that_parses_back() {
+    let dir = scratch("case_roundtrip");
+    let out = rocs(&["case"], &dir);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("# Bending rigidity EI"));
+    std::fs::write(dir.join("my.toml"), &text).unwrap();
+    let mut args = vec![
+        "simulate",
+        "--case",
+        "my.toml",
+        "--speed",
+        "120",
+        "--no-plots",
+    ];
+    args.extend(SHORT);
+    let out = rocs(&args, &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn modes_lists_rail_pantograph_and_span_passing_frequencies() {
+    let dir = scratch("modes");
+    let out = rocs(&["modes", "--speed", "120", "--json", "modes.json"], &dir);
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("v/L") && stdout.contains("Pantograph"),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("modes.json")).unwrap()).unwrap();
+    let f = json["speeds"][0]["span_passing_frequency_Hz"]
+        .as_f64()
+        .unwrap();
+    assert!((f - 120.0 / 3.6 / 8.0).abs() < 1e-12);
+}
+
+/// Runs a bad `simulate` and checks: exit status 2, one error line naming `needle`, no outputs.
+fn rejected(name: &str, args: &[&str], files: &[(&str, &str)], needle: &str) {
+    let dir = scratch(name);
+    for (f, text) in files {
+        std::fs::write(dir.join(f), text).unwrap();
+    }
+    let mut all = vec!["simulate", "--out", "res"];
+    all.extend(args);
+    let out = rocs(&all, &dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{name}: `{needle}` not in {stderr}"
+    );
+    assert!(!dir.join("res").exists(), "{name}: partial outputs written");
+}
+
+#[test]
+fn non_positive_or_non_finite_values_are_rejected_by_name() {
+    rejected(
+        "mass",
+        &["--set", "pantograph.masses[0]=0"],
+        &[],
+        "`pantograph.masses[0]` = 0: must be > 0",
+    );
+    rejected(
+        "stiffness",
+        &["--set", "rail.bending_stiffness=inf"],
+        &[],
+        "`rail.bending_stiffness` = inf",
+    );
+    rejected(
+        "length",
+        &["--set", "line.span_length=-8"],
+        &[],
+        "`line.span_length` = -8: must be > 0",
+    );
+    rejected(
+        "speed",
+        &["--speed", "0"],
+        &[],
+        "`simulation.speeds_kmh[0]` = 0: must be > 0",
+    );
+    rejected(
+        "step",
+        &["--set", "simulation.time_step=-1e-3"],
+        &[],
+        "`simulation.time_step` = -0.001",
+    );
+    rejected(
+        "nan",
+        &["--set", "contact.stiffness=nan"],
+        &[],
+        "`contact.stiffness` = NaN: must be a finite number",
+    );
+}
+
+#[test]
+fn a_time_step_too_coarse_for_the_filter_band_is_rejected() {
+    rejected(
+        "coarse",
+        &["--set", "simulation.time_step=0.01"],
+        &[],
+        "too coarse for the 20 Hz band",
+    );
+}
+
+#[test]
+fn an_evaluation_window_outside_the_line_is_rejected() {
+    rejected(
+        "window",
+        &["--set", "evaluation.last_span=40"],
+        &[],
+        "`evaluation.last_span` = 40: must be an integer in 11..=30",
+    );
+}
+
+#[test]
+fn malformed_toml_and_unknown_keys_are_rejected() {
+    rejected(
+        "malformed",
+        &["--case", "bad.toml"],
+        &[("bad.toml", "[rail\nbeam = 3\n")],
+        "bad.toml: malformed TOML",
+    );
+    rejected(
+        "unknown",
+        &["--case", "typo.toml"],
+        &[("typo.toml", "[rail]\nbending_stifness = 2e5\n")],
+        "unknown key `rail.bending_stifness`; allowed here:",
+    );
+    rejected(
+        "unknown-set",
+        &["--set", "pantograph.mass=3"],
+        &[],
+        "unknown key `pantograph.mass`",
+    );
+    rejected(
+        "missing-file",
+        &["--case", "nope.toml"],
+        &[],
+        "cannot read case file nope.toml",
+    );
+}
+
+#[test]
+fn a_numerical_blow_up_is_reported_with_time_and_position() {
+    let dir = scratch("blowup");
+    let mut args = vec![
+        "simulate",
+        "--out",
+        "res",
+        "--set",
+        "simulation.newmark_beta=0.01",
+    ];
+    args.extend(SHORT);
+    let out = rocs(&args, &dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("numerical blow-up at t =") && stderr.contains("x ="),
+        "{stderr}"
+    );
+    assert!(!dir.join("res").exists());
+}
