@@ -13,6 +13,7 @@
 //! solver    statics, modes, Newmark + penalty contact → raw histories
 //! signal    zero-phase low-pass filter, EN 50317 statistics
 //! simulation  one case at one speed → history + statistics
+//! study     parameter spaces, batch engine, sweeps, Sobol, surrogate, optimisers
 //! output    CSV / JSON tables, SVG / PNG plots
 //! ```
 
@@ -21,9 +22,11 @@
 
 pub mod assembly;
 pub mod case;
+pub mod fsio;
 pub mod linalg;
 pub mod mesh;
 pub mod output;
 pub mod signal;
 pub mod simulation;
 pub mod solver;
+pub mod study;

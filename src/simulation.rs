@@ -6,7 +6,7 @@ use crate::signal::{force_statistics, FilterError, ForceStatistics, LowPass, Sta
 use crate::solver::interaction::{History, Interaction};
 use crate::solver::newmark::NewmarkSettings;
 use crate::solver::SolveError;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Failures of a simulation.
@@ -25,7 +25,7 @@ pub enum SimulationError {
 }
 
 /// The summary of one run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpeedSummary {
     /// Train speed [km/h].
     pub speed_kmh: f64,

@@ -3,6 +3,7 @@
 mod case_cmd;
 mod modes;
 mod simulate;
+mod study_cmd;
 
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
@@ -17,7 +18,19 @@ pub const EXIT_FAILURE: u8 = 1;
 
 /// Maps an error to the process exit status.
 pub fn exit_code(err: &anyhow::Error) -> u8 {
-    if err.downcast_ref::<CaseError>().is_some() {
+    use rocs::study::StudyError;
+    let bad_study_input = matches!(
+        err.downcast_ref::<StudyError>(),
+        Some(
+            StudyError::Parameter { .. }
+                | StudyError::SpaceFile { .. }
+                | StudyError::Setting { .. }
+                | StudyError::Journal { .. }
+                | StudyError::Merge(_)
+                | StudyError::Sobol(_)
+        )
+    );
+    if err.downcast_ref::<CaseError>().is_some() || bad_study_input {
         EXIT_BAD_INPUT
     } else {
         EXIT_FAILURE
@@ -55,6 +68,13 @@ enum Command {
     /// Natural frequencies of the rail and the pantograph next to the span-passing frequency
     /// v/L and its harmonics.
     Modes(modes::ModesArgs),
+    /// One-at-a-time sweeps: each parameter alone across its range, at each speed.
+    Sweep(study_cmd::SweepArgs),
+    /// Sobol global sensitivity (Saltelli design; S1, ST, optionally S2, with bootstrap
+    /// intervals) of the contact-force statistics.
+    Sensitivity(study_cmd::SensitivityArgs),
+    /// Join the journals of a sharded study and write its results.
+    Merge(study_cmd::MergeArgs),
 }
 
 /// How a command gets its case.
@@ -99,6 +119,9 @@ pub fn run() -> Result<ExitCode> {
         Command::Simulate(args) => simulate::run(&args)?,
         Command::Case(args) => case_cmd::run(&args)?,
         Command::Modes(args) => modes::run(&args)?,
+        Command::Sweep(args) => study_cmd::sweep(&args)?,
+        Command::Sensitivity(args) => study_cmd::sensitivity(&args)?,
+        Command::Merge(args) => study_cmd::merge(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

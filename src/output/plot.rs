@@ -49,7 +49,9 @@ pub const MIN_HEIGHT_PX: u32 = 150;
 pub const MAX_SIDE_PX: u32 = 16_384;
 
 /// Fixed palette (Tableau 10), cycled when a figure has more series.
-const PALETTE: [RGBColor; 10] = [
+// Tableau 10, then darker and lighter companions so that the 13 variables of a sweep get
+// 13 distinct colours.
+const PALETTE: [RGBColor; 16] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -60,6 +62,12 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(127, 127, 127),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(0, 0, 0),
+    RGBColor(120, 60, 0),
+    RGBColor(0, 90, 50),
+    RGBColor(90, 0, 120),
+    RGBColor(255, 200, 0),
+    RGBColor(0, 70, 160),
 ];
 
 const GRID_COLOR: RGBColor = RGBColor(225, 225, 225);

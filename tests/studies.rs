@@ -1,0 +1,285 @@
+//! The study commands end to end: thread-count independence, resume after a kill, shards and
+//! merge, and bad input. Short lines and small samples keep each test to seconds.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn rocs(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rocs"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("rocs runs")
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+const SHORT: [&str; 8] = [
+    "--set",
+    "line.n_spans=8",
+    "--set",
+    "evaluation.first_span=3",
+    "--set",
+    "evaluation.last_span=6",
+    "--speed",
+    "120",
+];
+
+const SPACE: &str = "[[parameter]]\npath = \"rail.bending_stiffness\"\nname = \"EI\"\nrange_pct = 20\n\n\
+[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n\n\
+[[parameter]]\npath = \"rail.mass_per_length\"\nname = \"rhoA\"\nlower = 7.0\nupper = 9.0\ndistribution = \"log-uniform\"\n";
+
+fn sensitivity(dir: &Path, out: &str, extra: &[&str]) -> Output {
+    std::fs::write(dir.join("space.toml"), SPACE).unwrap();
+    let mut args = vec![
+        "sensitivity",
+        "--space",
+        "space.toml",
+        "-n",
+        "16",
+        "--resamples",
+        "50",
+        "--out",
+        out,
+    ];
+    args.extend(SHORT);
+    args.extend(extra);
+    rocs(&args, dir)
+}
+
+fn read(path: PathBuf) -> String {
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn sobol_results_do_not_depend_on_the_thread_count() {
+    let dir = scratch("threads");
+    ok(sensitivity(&dir, "one", &["--threads", "1"]));
+    ok(sensitivity(&dir, "two", &["--threads", "2"]));
+    for f in [
+        "indices.csv",
+        "convergence.csv",
+        "sample.csv",
+        "outputs_120.csv",
+    ] {
+        assert_eq!(
+            read(dir.join("one").join(f)),
+            read(dir.join("two").join(f)),
+            "{f}"
+        );
+    }
+    // 16 × (3 + 2) runs; the sample follows SALib's layout (A, AB_1..AB_3, B per base point).
+    assert_eq!(
+        read(dir.join("one/outputs_120.csv")).lines().count(),
+        1 + 16 * 5
+    );
+}
+
+#[test]
+fn shards_merged_give_the_same_results_as_one_run() {
+    let dir = scratch("shards");
+    ok(sensitivity(&dir, "whole", &[]));
+    for k in 0..3 {
+        let shard = format!("{k}/3");
+        let out = ok(sensitivity(&dir, &format!("s{k}"), &["--shard", &shard]));
+        assert!(out.contains("rocs merge"), "{out}");
+    }
+    // Merging an incomplete set is refused, naming what is missing.
+    let refused = rocs(&["merge", "--out", "merged", "s0", "s1"], &dir);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("jobs are missing"));
+    ok(rocs(&["merge", "--out", "merged", "s0", "s1", "s2"], &dir));
+    for f in ["indices.csv", "convergence.csv", "outputs_120.csv"] {
+        assert_eq!(
+            read(dir.join("whole").join(f)),
+            read(dir.join("merged").join(f)),
+            "{f}"
+        );
+    }
+    // Shards of another study are refused.
+    ok(sensitivity(
+        &dir,
+        "other",
+        &["--shard", "0/3", "--set", "contact.stiffness=60000"],
+    ));
+    let mixed = rocs(&["merge", "--out", "mixed", "s1", "s2", "other"], &dir);
+    assert_eq!(mixed.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&mixed.stderr).contains("another study"));
+}
+
+#[test]
+fn a_killed_sweep_resumes_without_recomputing_and_gives_the_same_results() {
+    let dir = scratch("resume");
+    let mut args = vec![
+        "sweep",
+        "--space",
+        "paper5",
+        "--steps",
+        "5",
+        "--threads",
+        "1",
+    ];
+    args.extend(SHORT);
+    let reference: Vec<&str> = [&args[..], &["--out", "reference"]].concat();
+    ok(rocs(&reference, &dir));
+
+    let interrupted: Vec<&str> = [&args[..], &["--out", "killed"]].concat();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rocs"))
+        .args(&interrupted)
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = dir.join("killed/journal.jsonl");
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count()) < 6 {
+        assert!(start.elapsed().as_secs() < 60, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = read(journal.clone()).lines().count() - 1;
+    assert!(
+        before < 25,
+        "the sweep finished before the kill ({before} runs)"
+    );
+
+    // Without --resume the journal is not touched.
+    let refused = rocs(&interrupted, &dir);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--resume"));
+
+    let resumed: Vec<&str> = [&interrupted[..], &["--resume"]].concat();
+    let out = rocs(&resumed, &dir);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("25 runs in the journal"), "{stderr}");
+    assert_eq!(
+        read(journal).lines().count(),
+        1 + 25,
+        "no run recomputed or lost"
+    );
+    assert_eq!(
+        read(dir.join("reference/sweep.csv")),
+        read(dir.join("killed/sweep.csv"))
+    );
+}
+
+#[test]
+fn torn_last_line_is_cut_but_corrupt_or_foreign_journals_are_refused_untouched() {
+    let dir = scratch("journal");
+    ok(sensitivity(&dir, "a", &[]));
+    let journal = dir.join("a/journal.jsonl");
+    let text = read(journal.clone());
+    let lines: Vec<&str> = text.lines().collect();
+
+    // A crash mid-write: the last line is torn. Resume cuts it and redoes only that job.
+    let torn = format!(
+        "{}\n{}",
+        lines[..10].join("\n"),
+        &lines[10][..lines[10].len() / 2]
+    );
+    std::fs::write(&journal, &torn).unwrap();
+    ok(sensitivity(&dir, "a", &["--resume"]));
+    assert_eq!(read(journal.clone()).lines().count(), lines.len());
+
+    // Damage in the middle: refused, file unchanged.
+    let corrupt = text.replacen(lines[5], "{\"job\": oops", 1);
+    std::fs::write(&journal, &corrupt).unwrap();
+    let out = sensitivity(&dir, "a", &["--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("corrupt record at line 6"));
+    assert_eq!(read(journal.clone()), corrupt);
+
+    // Another study's journal: refused, file unchanged.
+    std::fs::write(&journal, &text).unwrap();
+    let out = sensitivity(
+        &dir,
+        "a",
+        &["--resume", "--set", "pantograph.static_force=100"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("belongs to another study"));
+    assert_eq!(read(journal.clone()), text);
+
+    // Not a journal at all.
+    std::fs::write(&journal, "time_s,force_N\n").unwrap();
+    let out = sensitivity(&dir, "a", &["--resume"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a rocs study journal"));
+}
+
+#[test]
+fn bad_study_input_is_rejected_with_a_clear_message() {
+    let dir = scratch("bad_study");
+    let cases: [(&str, &str); 4] = [
+        (
+            "[[parameter]]\npath = \"rail.stifness\"\nrange_pct = 10\n",
+            "`rail.stifness`",
+        ),
+        (
+            "[[parameter]]\npath = \"rail.mass_per_length\"\nlower = 9.0\nupper = 9.0\n",
+            "lower < upper",
+        ),
+        (
+            "[[parameter]]\npath = \"pantograph.masses[1]\"\nrange_pct = 120\n",
+            "a percentage in (0, 100)",
+        ),
+        (
+            "[[parameter]]\npath = \"pantograph.masses[1]\"\nlower = 0.0\nupper = 6.0\n",
+            "must be > 0",
+        ),
+    ];
+    for (i, (space, needle)) in cases.iter().enumerate() {
+        std::fs::write(dir.join("bad.toml"), space).unwrap();
+        let out = rocs(&["sweep", "--space", "bad.toml", "--out", "res"], &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {i}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "case {i}: `{needle}` not in {stderr}"
+        );
+        assert!(!dir.join("res").exists());
+    }
+    let out = rocs(&["sensitivity", "--space", "nope", "--out", "res"], &dir);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("paper13, paper5"));
+    let out = rocs(&["sensitivity", "--output", "rms", "--out", "res"], &dir);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("one of std, mean"));
+    let out = rocs(&["sweep", "--shard", "3/3", "--out", "res"], &dir);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("0 <= K < N"));
+    // N not a power of two: a warning, as SALib gives, and the study runs.
+    std::fs::write(dir.join("space.toml"), SPACE).unwrap();
+    let mut args = vec![
+        "sensitivity",
+        "--space",
+        "space.toml",
+        "-n",
+        "12",
+        "--resamples",
+        "20",
+        "--out",
+        "odd",
+    ];
+    args.extend(SHORT);
+    let out = rocs(&args, &dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("to be a power of 2"));
+}
