@@ -139,6 +139,21 @@ impl DofMap {
         Self::new(mesh.n_nodes(), &restrained)
     }
 
+    /// Vertical DOFs of a chain of nodes whose last node is tied to the first (a periodic
+    /// cell): for the modes of a repeated span.
+    pub fn periodic_vertical(n_nodes: usize) -> Self {
+        let mut equations: Vec<[Option<usize>; 3]> =
+            (0..n_nodes).map(|i| [None, Some(2 * i), Some(2 * i + 1)]).collect();
+        if n_nodes > 1 {
+            equations[n_nodes - 1] = equations[0];
+        }
+        let n_equations = 2 * n_nodes.saturating_sub(1).max(1);
+        DofMap {
+            equations,
+            n_equations,
+        }
+    }
+
     /// Number of free DOFs (unknowns).
     pub fn n_equations(&self) -> usize {
         self.n_equations

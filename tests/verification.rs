@@ -77,6 +77,10 @@ fn midspan_load_on_a_long_continuous_beam_deflects_by_the_closed_form() {
     let u = statics::displacement(&model.structure, &load).unwrap();
     let w = -model.displacement_at(x, &u);
     let exact = 0.0109275 * p * l.powi(3) / r.bending_stiffness;
+    eprintln!(
+        "continuous beam: w/(P L³/EI) = {:.7} (closed form 0.0109275)",
+        w * r.bending_stiffness / (p * l.powi(3))
+    );
     assert!(relative(w, exact) < 1e-3, "w = {w}, closed form {exact}");
 }
 
@@ -87,6 +91,7 @@ fn simply_supported_span_has_the_euler_bernoulli_frequency() {
     let model = on_rigid_supports(&r, 8.0, 1, 16);
     let f = bending_frequencies(&model)[0];
     let exact = PI / (2.0 * 64.0) * (r.bending_stiffness / r.mass_per_length).sqrt();
+    eprintln!("simply supported span: f1 = {f:.6} Hz (closed form {exact:.6} Hz)");
     assert!(relative(f, exact) < 1e-5, "f = {f}, exact {exact}");
 }
 
@@ -100,6 +105,10 @@ fn two_equal_pinned_spans_have_lambda_pi_and_3_92660() {
     let f = bending_frequencies(&model);
     let scale = (r.bending_stiffness / r.mass_per_length).sqrt() / (2.0 * PI * l * l);
     for (fi, lambda) in f.iter().zip([PI, 3.92660]) {
+        eprintln!(
+            "two spans: λ = {:.5} (closed form {lambda:.5})",
+            (fi / scale).sqrt()
+        );
         assert!(
             relative(*fi, lambda * lambda * scale) < 1e-4,
             "{fi} vs λ = {lambda}"
@@ -136,12 +145,14 @@ fn thick_timoshenko_beam_has_the_timoshenko_frequency() {
 
     let timoshenko = rail(BeamTheory::Timoshenko, ei, kga, rho_a, rho_i);
     let f_t = bending_frequencies(&on_rigid_supports(&timoshenko, len, 1, 32))[0];
+    eprintln!("thick beam: Timoshenko FE {f_t:.3} Hz (closed form {exact_timoshenko:.3} Hz)");
     assert!(
         relative(f_t, exact_timoshenko) < 1e-3,
         "Timoshenko FE {f_t} vs {exact_timoshenko}"
     );
     let euler = rail(BeamTheory::EulerBernoulli, ei, kga, rho_a, 0.0);
     let f_e = bending_frequencies(&on_rigid_supports(&euler, len, 1, 32))[0];
+    eprintln!("thick beam: Euler–Bernoulli FE {f_e:.3} Hz (closed form {exact_euler:.3} Hz)");
     assert!(
         relative(f_e, exact_euler) < 1e-4,
         "Euler–Bernoulli FE {f_e} vs {exact_euler}"
@@ -190,6 +201,7 @@ fn moving_constant_force_gives_the_classical_dynamic_amplification() {
     // 1.7317 at α = 0.62 (undamped; also reproduced by the modal series). Tolerance 1 %.
     for (alpha, expected) in [(0.5, 1.7054), (0.62, 1.7317)] {
         let daf = moving_force_amplification(alpha);
+        eprintln!("moving force: α = {alpha}: amplification {daf:.4} (reference {expected})");
         assert!(
             relative(daf, expected) < 0.01,
             "α = {alpha}: {daf} vs {expected}"
@@ -245,6 +257,7 @@ fn average_acceleration_conserves_the_energy_of_undamped_free_vibration() {
         system.kinetic_energy() > 0.01 * e0,
         "the structure did vibrate"
     );
+    eprintln!("free vibration: largest relative energy drift over 3000 steps {worst:.2e}");
     assert!(worst <= 1e-6, "energy drift {worst}");
 }
 
@@ -274,8 +287,10 @@ fn at_walking_pace_the_contact_force_is_the_static_one() {
         .run(1.0 / 3.6, settings, case.evaluation_window())
         .unwrap();
     let mut checked = 0;
+    let mut worst: f64 = 0.0;
     for i in (0..h.time.len()).step_by(250) {
         let expected = interaction.static_contact_force(h.position[i]).unwrap();
+        worst = worst.max(relative(h.contact_force[i], expected));
         assert!(
             relative(h.contact_force[i], expected) < 5e-3,
             "x = {}: dynamic {} vs static {expected}",
@@ -285,6 +300,10 @@ fn at_walking_pace_the_contact_force_is_the_static_one() {
         checked += 1;
     }
     assert!(checked > 60);
+    eprintln!(
+        "1 km/h: largest deviation from the static contact force {:.3} % over {checked} points",
+        100.0 * worst
+    );
     // And the static solution itself varies along the line (the check is not trivial).
     let at_support = interaction.static_contact_force(8.0).unwrap();
     let at_mid = interaction.static_contact_force(12.0).unwrap();
@@ -314,6 +333,7 @@ fn sigma_at_150_kmh_is_converged_in_time_step_and_mesh() {
     let finer_mesh = sigma(&short_case(
         &[&base[..], &[&format!("line.elements_per_span={}", 2 * per)]].concat(),
     ));
+    eprintln!("convergence at 150 km/h: σ = {nominal:.4} N; Δt/2: {finer_dt:.4} N ({:+.3} %); 2× elements: {finer_mesh:.4} N ({:+.3} %)", 100.0 * (finer_dt / nominal - 1.0), 100.0 * (finer_mesh / nominal - 1.0));
     assert!(
         relative(finer_dt, nominal) < 5e-3,
         "σ {nominal} → {finer_dt} with Δt/2"

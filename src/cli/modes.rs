@@ -48,6 +48,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         .map(|m| m.frequency_hz)
         .take(3)
         .collect();
+    let periodic = modal::span_periodic_frequencies(&case)?;
     let pantograph = pantograph_structure(&case.pantograph);
     let pan_free = modal::pantograph_frequencies(&pantograph, None)?;
     let pan_contact = modal::pantograph_frequencies(&pantograph, Some(case.contact_stiffness))?;
@@ -81,6 +82,10 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         );
     }
     println!(
+        "  span-periodic modes (every span alike: what a load passing each span drives) [Hz]: {}",
+        join(&periodic[..periodic.len().min(4)])
+    );
+    println!(
         "  first axial modes [Hz]: {} (axial motion does not couple to the vertical contact)",
         axial
             .iter()
@@ -97,6 +102,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
     let mut header = vec!["speed [km/h]".to_string(), "v/L [Hz]".to_string()];
     header.extend((2..=args.harmonics).map(|k| format!("{k}·v/L [Hz]")));
     header.push("nearest rail mode to v/L [Hz]".into());
+    header.push(format!("v/L ÷ f_periodic ({:.3} Hz)", periodic[0]));
     let mut t = Table::new(&header.iter().map(String::as_str).collect::<Vec<_>>());
     let mut speeds_json = Vec::new();
     for &v in &case.simulation.speeds_kmh {
@@ -110,6 +116,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         let mut row = vec![format!("{v}")];
         row.extend(harmonics.iter().map(|h| format!("{h:.3}")));
         row.push(format!("{nearest:.3}"));
+        row.push(format!("{:.3}", f / periodic[0]));
         t.push(row);
         speeds_json.push(serde_json::json!({
             "speed_kmh": v, "span_passing_frequency_Hz": f, "harmonics_Hz": harmonics,
@@ -121,10 +128,21 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         bending[0],
         bending[(case.line.n_spans).min(bending.len()) - 1],
     );
+    // Resonance of the span passing with the span-periodic modes: k·v/L = f.
+    let resonance: Vec<String> = periodic
+        .iter()
+        .take(2)
+        .flat_map(|&f| (1..=3).map(move |k| (f, k)))
+        .map(|(f, k)| (f * l / k as f64 * 3.6, f, k))
+        .filter(|(v, _, _)| (30.0..=400.0).contains(v))
+        .map(|(v, f, k)| format!("{v:.0} km/h ({k}·v/L = {f:.2} Hz)"))
+        .collect();
     println!(
-        "\nThe first band of rail modes ({} modes, one per span) spans {lo:.3}–{hi:.3} Hz: \
-         where v/L approaches it, the supports pump the rail in resonance and σ rises.",
-        case.line.n_spans.min(bending.len())
+        "\nThe first band of rail modes ({} modes, about one per span) spans {lo:.3}–{hi:.3} Hz. \
+         Passing the supports drives the span-periodic modes; they are in resonance at {}. \
+         σ rises steeply as the speed approaches these.",
+        case.line.n_spans.min(bending.len()),
+        resonance.join(", ")
     );
     if let Some(path) = &args.json {
         write_json(
@@ -134,6 +152,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
                 "rail_axial_modes_Hz": axial,
                 "span_pinned_pinned_Hz": pinned,
                 "span_bounce_Hz": bounce,
+                "span_periodic_modes_Hz": periodic,
                 "pantograph_free_Hz": pan_free,
                 "pantograph_in_contact_Hz": pan_contact,
                 "speeds": speeds_json,

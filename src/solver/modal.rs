@@ -7,6 +7,8 @@
 
 use super::SolveError;
 use crate::assembly::{RailModel, Structure};
+use crate::case::{Case, Line};
+use crate::mesh::{DofMap, RailMesh};
 use crate::linalg::{generalized_eigen, BandMatrix};
 use crate::mesh::Dof;
 
@@ -106,4 +108,55 @@ pub fn pantograph_frequencies(
         k.add(0, 0, kc);
     }
     frequencies(&k, &pantograph.mass)
+}
+
+/// Frequencies [Hz] of the span-periodic rail modes: every span moving alike (Bloch wave number
+/// zero), computed on one span with its support, the right end tied to the left.
+///
+/// A pantograph passing a support every `L/v` seconds is a load periodic in space with the span,
+/// so it drives exactly these modes; it is in resonance with one of frequency `f` when a
+/// harmonic `k·v/L` of the span-passing frequency equals `f`, i.e. at `v = f L / k`.
+pub fn span_periodic_frequencies(case: &Case) -> Result<Vec<f64>, SolveError> {
+    let line = Line {
+        n_spans: 1,
+        ..case.line.clone()
+    };
+    let mesh = RailMesh::uniform(&line);
+    let dofs = DofMap::periodic_vertical(mesh.n_nodes());
+    let support = case.supports[case.supports.len() / 2];
+    let cell = RailModel::assemble(mesh, dofs, &case.rail, &[support], case.damping, false);
+    frequencies(&cell.structure.stiffness, &cell.structure.mass)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rigid_rail_on_springs_has_the_bounce_frequency_as_its_periodic_mode() {
+        // A very stiff rail moves as a rigid body on one spring per span: f = √(k/(ρA L + m))/2π,
+        // up to the rail's residual flexibility, of relative order (f / f_bending)² ≈ 1e-6.
+        let mut tree = crate::case::CaseTree::reference();
+        tree.set_assignment("rail.bending_stiffness=1e12").unwrap();
+        tree.set_assignment("rail.shear_stiffness=1e14").unwrap();
+        let case = tree.build().unwrap();
+        let f = span_periodic_frequencies(&case).unwrap()[0];
+        let s = case.supports[0];
+        let exact = (s.stiffness / (8.1 * 8.0 + s.mass)).sqrt() / (2.0 * std::f64::consts::PI);
+        assert!((f - exact).abs() < 1e-5 * exact, "{f} vs {exact}");
+    }
+
+    #[test]
+    fn periodic_modes_bound_the_first_band_of_the_whole_line() {
+        // The band of a long periodic line contains its span-periodic frequency.
+        let case = Case::reference();
+        let f0 = span_periodic_frequencies(&case).unwrap()[0];
+        let bending: Vec<f64> = rail_modes(&RailModel::from_case(&case))
+            .unwrap()
+            .into_iter()
+            .filter(|m| m.kind == ModeKind::Bending)
+            .map(|m| m.frequency_hz)
+            .collect();
+        assert!(f0 >= bending[0] && f0 <= bending[case.line.n_spans] * 1.01, "{f0} {:?}", &bending[..31]);
+    }
 }
