@@ -142,8 +142,9 @@ impl DofMap {
     /// Vertical DOFs of a chain of nodes whose last node is tied to the first (a periodic
     /// cell): for the modes of a repeated span.
     pub fn periodic_vertical(n_nodes: usize) -> Self {
-        let mut equations: Vec<[Option<usize>; 3]> =
-            (0..n_nodes).map(|i| [None, Some(2 * i), Some(2 * i + 1)]).collect();
+        let mut equations: Vec<[Option<usize>; 3]> = (0..n_nodes)
+            .map(|i| [None, Some(2 * i), Some(2 * i + 1)])
+            .collect();
         if n_nodes > 1 {
             equations[n_nodes - 1] = equations[0];
         }

@@ -169,6 +169,11 @@ fn a_killed_sweep_resumes_without_recomputing_and_gives_the_same_results() {
     assert!(out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("25 runs in the journal"), "{stderr}");
+    let fresh = 25 - before;
+    assert!(
+        stderr.contains(&format!("this session: {fresh} runs")),
+        "{stderr}"
+    );
     assert_eq!(
         read(journal).lines().count(),
         1 + 25,

@@ -196,13 +196,25 @@ fn run(spec: StudySpec, args: &StudyArgs, default_out: &str) -> Result<()> {
         .context("cannot start the worker threads")?;
     let bar = progress_bar(study.n_jobs());
     let start = std::time::Instant::now();
+    // Time inside the simulations, to report what the engine itself costs.
+    let simulating_ns = std::sync::atomic::AtomicU64::new(0);
+    let fresh = std::sync::atomic::AtomicUsize::new(0);
     let records = pool.install(|| {
         batch::run(
             &out,
             &study.spec_json(),
             study.n_jobs(),
             options,
-            |job| study.evaluate(job),
+            |job| {
+                let t = std::time::Instant::now();
+                let result = study.evaluate(job);
+                simulating_ns.fetch_add(
+                    t.elapsed().as_nanos() as u64,
+                    std::sync::atomic::Ordering::Relaxed,
+                );
+                fresh.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                result
+            },
             &|done, total| {
                 bar.set_length(total as u64);
                 bar.set_position(done as u64);
@@ -211,12 +223,17 @@ fn run(spec: StudySpec, args: &StudyArgs, default_out: &str) -> Result<()> {
     })?;
     bar.finish_and_clear();
     let failed = records.iter().filter(|r| r.error.is_some()).count();
+    let wall = start.elapsed().as_secs_f64();
+    let threads = pool.current_num_threads();
+    let simulating = simulating_ns.into_inner() as f64 * 1e-9;
+    let fresh = fresh.into_inner();
     eprintln!(
-        "{} runs in the journal ({} failed), {:.1} s this session, {} threads",
+        "{} runs in the journal ({} failed); this session: {fresh} runs in {wall:.1} s on {threads} threads, \
+         {:.1} ms per run, engine overhead {:.1} %",
         records.len(),
         failed,
-        start.elapsed().as_secs_f64(),
-        pool.current_num_threads()
+        if fresh > 0 { 1e3 * simulating / fresh as f64 } else { 0.0 },
+        if fresh > 0 { 100.0 * (1.0 - simulating / (wall * threads as f64)).max(0.0) } else { 0.0 },
     );
     if let Some(s) = shard {
         println!(

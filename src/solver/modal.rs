@@ -8,9 +8,9 @@
 use super::SolveError;
 use crate::assembly::{RailModel, Structure};
 use crate::case::{Case, Line};
-use crate::mesh::{DofMap, RailMesh};
 use crate::linalg::{generalized_eigen, BandMatrix};
 use crate::mesh::Dof;
+use crate::mesh::{DofMap, RailMesh};
 
 /// What a rail mode moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -157,6 +157,10 @@ mod tests {
             .filter(|m| m.kind == ModeKind::Bending)
             .map(|m| m.frequency_hz)
             .collect();
-        assert!(f0 >= bending[0] && f0 <= bending[case.line.n_spans] * 1.01, "{f0} {:?}", &bending[..31]);
+        assert!(
+            f0 >= bending[0] && f0 <= bending[case.line.n_spans] * 1.01,
+            "{f0} {:?}",
+            &bending[..31]
+        );
     }
 }
