@@ -26,6 +26,7 @@ pub mod fsio;
 pub mod linalg;
 pub mod mesh;
 pub mod output;
+pub mod published;
 pub mod signal;
 pub mod simulation;
 pub mod solver;

@@ -288,3 +288,90 @@ fn bad_study_input_is_rejected_with_a_clear_message() {
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("to be a power of 2"));
 }
+
+#[test]
+fn optimize_reports_only_verified_simulations_and_is_reproducible() {
+    let dir = scratch("optimize");
+    let mut args = vec!["optimize", "--budget", "72", "--out", "a"];
+    args.extend(SHORT);
+    let stdout = ok(rocs(&args, &dir));
+    assert!(
+        stdout.contains("rocs nn-ga")
+            && stdout.contains("rocs direct")
+            && stdout.contains("paper Table 2"),
+        "{stdout}"
+    );
+    let csv = read(dir.join("a/optimum.csv"));
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        // Re-simulate the design with `rocs simulate` and compare σ to the last digit.
+        let mut sim = vec![
+            "simulate".to_string(),
+            "--no-plots".into(),
+            "--out".into(),
+            "check".into(),
+        ];
+        sim.extend(SHORT.iter().map(|s| s.to_string()));
+        for p in [
+            "line.span_length",
+            "rail.bending_stiffness",
+            "rail.mass_per_length",
+            "pantograph.masses[0]",
+            "pantograph.masses[1]",
+        ] {
+            sim.push("--set".into());
+            sim.push(format!("{p}={}", f[col(p)]));
+        }
+        let sim: Vec<&str> = sim.iter().map(String::as_str).collect();
+        ok(rocs(&sim, &dir));
+        let summary: serde_json::Value =
+            serde_json::from_str(&read(dir.join("check/summary.json"))).unwrap();
+        let sigma = summary["speeds"][0]["std_N"].as_f64().unwrap();
+        assert_eq!(sigma.to_string(), f[col("std_N_at_120kmh")], "{}", f[1]);
+    }
+    // Same seed, same results.
+    let again: Vec<&str> = args
+        .iter()
+        .map(|a| if *a == "a" { "b" } else { a })
+        .collect();
+    ok(rocs(&again, &dir));
+    assert_eq!(csv, read(dir.join("b/optimum.csv")));
+    for f in [
+        "optimum_std.png",
+        "optimised_histories.svg",
+        "iterations_120_nn-ga.csv",
+        "iterations_120_direct.csv",
+    ] {
+        assert!(dir.join("a").join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn optimize_rejects_a_zero_or_too_small_budget_and_unknown_variables() {
+    let dir = scratch("optimize_bad");
+    let out = rocs(&["optimize", "--budget", "0", "--out", "o"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`--budget` = 0"));
+    let out = rocs(
+        &[
+            "optimize", "--budget", "20", "--method", "nn-ga", "--out", "o",
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("initial design"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(
+        dir.join("v.toml"),
+        "[[parameter]]\npath = \"pantograph.mass\"\nrange_pct = 10\n",
+    )
+    .unwrap();
+    let out = rocs(&["optimize", "--space", "v.toml", "--out", "o"], &dir);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("pantograph.mass"));
+}

@@ -2,6 +2,7 @@
 
 mod case_cmd;
 mod modes;
+mod optimize;
 mod simulate;
 mod study_cmd;
 
@@ -30,7 +31,11 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 | StudyError::Sobol(_)
         )
     );
-    if err.downcast_ref::<CaseError>().is_some() || bad_study_input {
+    let bad_setting = matches!(
+        err.downcast_ref::<rocs::study::optimise::OptimiseError>(),
+        Some(rocs::study::optimise::OptimiseError::InvalidSetting { .. })
+    );
+    if err.downcast_ref::<CaseError>().is_some() || bad_study_input || bad_setting {
         EXIT_BAD_INPUT
     } else {
         EXIT_FAILURE
@@ -75,6 +80,9 @@ enum Command {
     Sensitivity(study_cmd::SensitivityArgs),
     /// Join the journals of a sharded study and write its results.
     Merge(study_cmd::MergeArgs),
+    /// Minimise σ (or another statistic) over design variables: the paper's NN + GA loop and
+    /// CMA-ES on the simulator, every optimum verified by simulation.
+    Optimize(optimize::OptimizeArgs),
 }
 
 /// How a command gets its case.
@@ -122,6 +130,7 @@ pub fn run() -> Result<ExitCode> {
         Command::Sweep(args) => study_cmd::sweep(&args)?,
         Command::Sensitivity(args) => study_cmd::sensitivity(&args)?,
         Command::Merge(args) => study_cmd::merge(&args)?,
+        Command::Optimize(args) => optimize::run(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -40,16 +40,21 @@ pub struct StudyArgs {
     threads: Option<usize>,
 }
 
+/// A built-in space by name, or a space file (`*.toml`).
+pub fn space(name_or_file: &str, tree: &rocs::case::CaseTree) -> Result<Space> {
+    let path = Path::new(name_or_file);
+    Ok(if path.extension().is_some_and(|e| e == "toml") {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read space file {}", path.display()))?;
+        Space::from_toml(&text, name_or_file, tree)?
+    } else {
+        Space::builtin(name_or_file, tree)?
+    })
+}
+
 impl StudyArgs {
     fn space(&self, tree: &rocs::case::CaseTree) -> Result<Space> {
-        let path = Path::new(&self.space);
-        Ok(if path.extension().is_some_and(|e| e == "toml") {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read space file {}", path.display()))?;
-            Space::from_toml(&text, &self.space, tree)?
-        } else {
-            Space::builtin(&self.space, tree)?
-        })
+        space(&self.space, tree)
     }
 }
 

@@ -5,6 +5,7 @@
 //! [`crate::simulation::SpeedSummary`] out.
 
 pub mod batch;
+pub mod objective;
 pub mod optimise;
 pub mod plan;
 pub mod sensitivity;

@@ -40,10 +40,12 @@
 
 pub mod cmaes;
 pub mod ga;
+pub mod nnga;
 pub mod testfunctions;
 
 pub use cmaes::CmaEs;
 pub use ga::Ga;
+pub use nnga::{NnGa, NnGaIteration, NnGaResult};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -231,6 +233,15 @@ pub enum OptimiseError {
         expected: usize,
         /// Results returned.
         found: usize,
+    },
+    /// Occurs when the surrogate of the NN-GA loop cannot be trained (too few successful
+    /// evaluations, constant outputs, a diverged training).
+    #[error("surrogate training failed at iteration {iteration}: {message}")]
+    Surrogate {
+        /// Iteration of the loop.
+        iteration: usize,
+        /// The trainer's message.
+        message: String,
     },
     /// Occurs when every evaluation of a generation failed and no evaluation
     /// of the run has succeeded yet.
