@@ -3,6 +3,7 @@
 mod case_cmd;
 mod modes;
 mod optimize;
+mod reproduce;
 mod simulate;
 mod study_cmd;
 
@@ -83,6 +84,9 @@ enum Command {
     /// Minimise σ (or another statistic) over design variables: the paper's NN + GA loop and
     /// CMA-ES on the simulator, every optimum verified by simulation.
     Optimize(optimize::OptimizeArgs),
+    /// The paper's whole study in one command: nominal runs, modes, sweeps, Sobol indices and
+    /// optimisation, then a report (report/index.html and index.md) beside the paper's figures.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// How a command gets its case.
@@ -122,8 +126,19 @@ impl CaseArgs {
 
 /// Parses the command line and runs the command.
 pub fn run() -> Result<ExitCode> {
-    let cli = Cli::parse();
-    match cli.command {
+    dispatch(Cli::parse().command)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the command given as words, as if typed after `rocs` (used by `rocs reproduce`).
+pub fn run_words(words: &[String]) -> Result<()> {
+    let cli =
+        Cli::try_parse_from(std::iter::once("rocs".to_string()).chain(words.iter().cloned()))?;
+    dispatch(cli.command)
+}
+
+fn dispatch(command: Command) -> Result<()> {
+    match command {
         Command::Simulate(args) => simulate::run(&args)?,
         Command::Case(args) => case_cmd::run(&args)?,
         Command::Modes(args) => modes::run(&args)?,
@@ -131,6 +146,7 @@ pub fn run() -> Result<ExitCode> {
         Command::Sensitivity(args) => study_cmd::sensitivity(&args)?,
         Command::Merge(args) => study_cmd::merge(&args)?,
         Command::Optimize(args) => optimize::run(&args)?,
+        Command::Reproduce(args) => reproduce::run(&args)?,
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

@@ -4,6 +4,7 @@
 //! interrupted run never leaves a half-written file under the final name.
 
 pub mod plot;
+pub mod report;
 pub mod table;
 
 use std::path::{Path, PathBuf};
