@@ -4,6 +4,7 @@ mod case_cmd;
 mod modes;
 mod optimize;
 mod simulate;
+mod slurm;
 mod study_cmd;
 
 use anyhow::Result;
@@ -35,7 +36,10 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
         err.downcast_ref::<rocs::study::optimise::OptimiseError>(),
         Some(rocs::study::optimise::OptimiseError::InvalidSetting { .. })
     );
-    if err.downcast_ref::<CaseError>().is_some() || bad_study_input || bad_setting {
+    let bad_slurm = err
+        .downcast_ref::<slurm::SlurmError>()
+        .is_some_and(slurm::SlurmError::is_bad_input);
+    if err.downcast_ref::<CaseError>().is_some() || bad_study_input || bad_setting || bad_slurm {
         EXIT_BAD_INPUT
     } else {
         EXIT_FAILURE
@@ -83,6 +87,10 @@ enum Command {
     /// Minimise σ (or another statistic) over design variables: the paper's NN + GA loop and
     /// CMA-ES on the simulator, every optimum verified by simulation.
     Optimize(optimize::OptimizeArgs),
+    /// Write (and with --submit, submit) a Slurm job array running a sweep or sensitivity
+    /// study in shards, and the merge job that joins them; --resubmit-failed reruns the
+    /// shards whose journal is missing or incomplete.
+    Slurm(slurm::SlurmArgs),
 }
 
 /// How a command gets its case.
@@ -131,6 +139,7 @@ pub fn run() -> Result<ExitCode> {
         Command::Sensitivity(args) => study_cmd::sensitivity(&args)?,
         Command::Merge(args) => study_cmd::merge(&args)?,
         Command::Optimize(args) => optimize::run(&args)?,
+        Command::Slurm(args) => slurm::run(&args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

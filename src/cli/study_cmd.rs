@@ -56,6 +56,26 @@ impl StudyArgs {
     fn space(&self, tree: &rocs::case::CaseTree) -> Result<Space> {
         space(&self.space, tree)
     }
+
+    /// `--out`, if given.
+    pub(super) fn out(&self) -> Option<&Path> {
+        self.out.as_deref()
+    }
+
+    /// Whether any of the options that `rocs slurm` sets itself were given: the names of those.
+    pub(super) fn scheduler_set(&self) -> Vec<&'static str> {
+        let mut set = Vec::new();
+        if self.shard.is_some() {
+            set.push("--shard");
+        }
+        if self.resume {
+            set.push("--resume");
+        }
+        if self.threads.is_some() {
+            set.push("--threads");
+        }
+        set
+    }
 }
 
 #[derive(Args, Debug)]
@@ -66,7 +86,7 @@ panel per speed: the paper's Fig. 7) and journal.jsonl (the finished runs)."
 )]
 pub struct SweepArgs {
     #[command(flatten)]
-    study: StudyArgs,
+    pub(super) study: StudyArgs,
     /// Points per parameter from its lower to its upper bound (9: −20, −15, …, +20 %).
     #[arg(long, default_value_t = 9)]
     steps: usize,
@@ -83,7 +103,7 @@ and journal.jsonl.\n\nThe paper's study: 13 variables, N = 1024: 1024 × 15 × 3
 )]
 pub struct SensitivityArgs {
     #[command(flatten)]
-    study: StudyArgs,
+    pub(super) study: StudyArgs,
     /// Base samples N (a power of two): N (D + 2) runs per speed, N (2D + 2) with
     /// --second-order.
     #[arg(long, short = 'n', default_value_t = 1024)]
@@ -120,18 +140,27 @@ pub struct MergeArgs {
 }
 
 pub fn sweep(args: &SweepArgs) -> Result<()> {
+    run(sweep_spec(args)?, &args.study, "out/sweep")
+}
+
+/// The specification of the sweep the arguments describe.
+pub(super) fn sweep_spec(args: &SweepArgs) -> Result<StudySpec> {
     let tree = args.study.case.tree(&args.study.speed)?;
     let case = tree.build()?;
-    let spec = StudySpec::Sweep(SweepSpec {
+    Ok(StudySpec::Sweep(SweepSpec {
         case_toml: tree.to_toml_string(),
         space: args.study.space(&tree)?,
         steps: args.steps,
         speeds_kmh: case.simulation.speeds_kmh.clone(),
-    });
-    run(spec, &args.study, "out/sweep")
+    }))
 }
 
 pub fn sensitivity(args: &SensitivityArgs) -> Result<()> {
+    run(sensitivity_spec(args)?, &args.study, "out/sensitivity")
+}
+
+/// The specification of the Sobol study the arguments describe.
+pub(super) fn sensitivity_spec(args: &SensitivityArgs) -> Result<StudySpec> {
     let tree = args.study.case.tree(&args.study.speed)?;
     let case = tree.build()?;
     let outputs = args
@@ -154,7 +183,7 @@ pub fn sensitivity(args: &SensitivityArgs) -> Result<()> {
         conf_level: args.conf_level,
         bootstrap_seed: args.seed,
     });
-    run(spec, &args.study, "out/sensitivity")
+    Ok(spec)
 }
 
 pub fn merge(args: &MergeArgs) -> Result<()> {

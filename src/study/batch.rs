@@ -174,6 +174,33 @@ fn read_journal(path: &Path) -> Result<ReadJournal, StudyError> {
     })
 }
 
+/// What a journal holds, read without running anything (to find the shards to resubmit).
+#[derive(Debug, Clone)]
+pub struct JournalContents {
+    /// Its header.
+    pub header: JournalHeader,
+    /// The distinct jobs it records as finished (succeeded or failed), sorted.
+    pub jobs: Vec<usize>,
+}
+
+/// Reads a journal as a resume would: a torn last line (a crash) is ignored, other damage is
+/// an error. The file is not modified.
+pub fn inspect(path: &Path) -> Result<JournalContents, StudyError> {
+    let read = read_journal(path)?;
+    let mut jobs: Vec<usize> = read.records.iter().map(|r| r.job).collect();
+    jobs.sort_unstable();
+    jobs.dedup();
+    Ok(JournalContents {
+        header: read.header,
+        jobs,
+    })
+}
+
+/// Number of jobs of shard `index` of `count` in a study of `jobs` jobs: ⌈(jobs − index) / count⌉.
+pub fn shard_jobs(jobs: usize, shard: Shard) -> usize {
+    jobs.saturating_sub(shard.index).div_ceil(shard.count)
+}
+
 /// How to run a batch.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct BatchOptions {
