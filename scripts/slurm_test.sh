@@ -91,7 +91,20 @@ for c in slurmctld slurmd sbatch squeue sinfo scontrol munged munge unmunge; do
     command -v "$c" >/dev/null || fail "$c not found after installing"
 done
 
-# ---- 2. munge ----------------------------------------------------------------------------
+# ---- 2. the binary under test ---------------------------------------------------------
+if [ -z "${ROCS:-}" ]; then
+    ROCS=${CARGO_TARGET_DIR:-$REPO/target}/release/rocs
+    case $ROCS in /*) ;; *) ROCS=$REPO/$ROCS ;; esac    # cargo reads it from the repo
+    # Up to date after `cargo test --release` (a no-op then); builds it on a fresh clone.
+    if command -v cargo >/dev/null; then
+        log "cargo build --release (the binary under test)"
+        (cd "$REPO" && timeout 1200 cargo build --release --bin rocs -q) || fail "cargo build"
+    fi
+fi
+[ -x "$ROCS" ] || fail "no rocs binary at $ROCS (set ROCS=path/to/rocs)"
+ROCS=$(cd "$(dirname "$ROCS")" && pwd)/$(basename "$ROCS")
+
+# ---- 3. munge ----------------------------------------------------------------------------
 if munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
     log "munged already running: using it"
 else
@@ -123,7 +136,7 @@ else
     log "munged started (pid ${PIDS[-1]})"
 fi
 
-# ---- 3. slurm ----------------------------------------------------------------------------
+# ---- 4. slurm ----------------------------------------------------------------------------
 HOST=$(hostname -s)
 NODE=$(slurmd -C 2>/dev/null | head -n 1)
 case $NODE in NodeName=*) ;; *) fail "slurmd -C gave no node line: $NODE" ;; esac
@@ -170,17 +183,11 @@ PIDS+=($!)
 wait_for 30 "slurmctld to answer" scontrol ping
 slurmd -D -f "$SLURM_CONF" >"$SCRATCH/slurmd.out" 2>&1 &
 PIDS+=($!)
-node_idle() { sinfo -h -N -o '%t' | grep -qx 'idle'; }
+node_idle() { sinfo -h -N -o '%t' | grep -x 'idle'; }
 wait_for 60 "the node to be idle in sinfo" node_idle
 log "cluster up: $NODE (slurmctld pid ${PIDS[-2]}, slurmd pid ${PIDS[-1]})"
 
-# ---- 4. the study ------------------------------------------------------------------------
-ROCS=${ROCS:-$REPO/target/release/rocs}
-if [ ! -x "$ROCS" ]; then
-    log "building $ROCS"
-    (cd "$REPO" && cargo build --release -j"$(nproc)") || fail "cargo build"
-fi
-ROCS=$(cd "$(dirname "$ROCS")" && pwd)/$(basename "$ROCS")
+# ---- 5. the study ------------------------------------------------------------------------
 WORK=$SCRATCH
 cd "$WORK" || fail "cd $WORK"
 cat >space.toml <<'EOF'
@@ -212,7 +219,7 @@ wait_job() {
             FAILED | CANCELLED | TIMEOUT | NODE_FAIL | OUT_OF_MEMORY | BOOT_FAIL | DEADLINE | PREEMPTED)
                 fail "job $id ended $state" ;;
         esac
-        if [ "$state" = PENDING ] && scontrol -o show job "$id" | grep -q 'Reason=DependencyNeverSatisfied'; then
+        if [ "$state" = PENDING ] && scontrol -o show job "$id" 2>/dev/null | grep 'Reason=DependencyNeverSatisfied' >/dev/null; then
             fail "job $id will never run: a task of the array it depends on failed"
         fi
         [ "$(date +%s)" -lt "$deadline" ] || fail "job $id still ${state:-unknown} after ${limit}s"
@@ -253,7 +260,7 @@ for k in $(seq 0 $((SHARDS - 1))); do
 done
 log "merged results identical to the local run"
 
-# ---- 5. a failed shard -------------------------------------------------------------------
+# ---- 6. a failed shard -------------------------------------------------------------------
 BROKEN=1
 J=study/shard-$BROKEN/journal-shard-$BROKEN-of-$SHARDS.jsonl
 # Keep the header and two records, then half a line: what a killed task leaves.
