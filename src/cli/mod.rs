@@ -5,6 +5,7 @@ mod modes;
 mod optimize;
 mod reproduce;
 mod simulate;
+mod slurm;
 mod study_cmd;
 
 use anyhow::Result;
@@ -36,7 +37,10 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
         err.downcast_ref::<rocs::study::optimise::OptimiseError>(),
         Some(rocs::study::optimise::OptimiseError::InvalidSetting { .. })
     );
-    if err.downcast_ref::<CaseError>().is_some() || bad_study_input || bad_setting {
+    let bad_slurm = err
+        .downcast_ref::<slurm::SlurmError>()
+        .is_some_and(slurm::SlurmError::is_bad_input);
+    if err.downcast_ref::<CaseError>().is_some() || bad_study_input || bad_setting || bad_slurm {
         EXIT_BAD_INPUT
     } else {
         EXIT_FAILURE
@@ -87,6 +91,10 @@ enum Command {
     /// The paper's whole study in one command: nominal runs, modes, sweeps, Sobol indices and
     /// optimisation, then a report (report/index.html and index.md) beside the paper's figures.
     Reproduce(reproduce::ReproduceArgs),
+    /// Write (and with --submit, submit) a Slurm job array running a sweep or sensitivity
+    /// study in shards, and the merge job that joins them; --resubmit-failed reruns the
+    /// shards whose journal is missing or incomplete.
+    Slurm(slurm::SlurmArgs),
 }
 
 /// How a command gets its case.
@@ -147,6 +155,7 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Merge(args) => study_cmd::merge(&args)?,
         Command::Optimize(args) => optimize::run(&args)?,
         Command::Reproduce(args) => reproduce::run(&args)?,
+        Command::Slurm(args) => slurm::run(&args)?,
     }
     Ok(())
 }
