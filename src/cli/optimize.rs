@@ -60,6 +60,10 @@ pub struct OptimizeArgs {
     /// speed of the target).
     #[arg(long, default_value_t = 160)]
     budget: usize,
+    /// Points of the NN-GA's initial space-filling design (box corners, centre, Latin
+    /// hypercube); must be below --budget.
+    #[arg(long, default_value_t = 64)]
+    initial: usize,
     /// Seed of both methods.
     #[arg(long, default_value_t = 0)]
     seed: u64,

@@ -151,7 +151,13 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
         write_json(&marker_path, &markers)?;
     }
     let report_dir = out.join("report");
-    let blocks = report_blocks(out, &markers, &case_hash, args.quick)?;
+    let case_source = args
+        .case
+        .as_ref()
+        .map_or("the embedded reference case".to_string(), |p| {
+            p.display().to_string()
+        });
+    let blocks = report_blocks(out, &markers, &case_hash, &case_source, args.quick)?;
     report::write(
         &report_dir,
         "rocs: reproduction of Chen et al. (2023)",
@@ -191,6 +197,7 @@ fn report_blocks(
     out: &Path,
     markers: &serde_json::Map<String, Value>,
     case_hash: &str,
+    case_source: &str,
     quick: bool,
 ) -> Result<Vec<Block>> {
     let summary = read_json(&out.join("simulate/summary.json"))?;
@@ -208,7 +215,7 @@ fn report_blocks(
     b.push(Block::Paragraph(format!(
         "rocs {} reproduces the study of Chen, Song, Lu & Duan, Sensitivity Analysis and Optimisation of Key \
          Parameters for Railway Rigid Overhead System and Pantograph, Sustainability 2023, 15, 6803, on the case \
-         `{}` (hash {case_hash}). {} Values the paper does not print are assumptions of the reference case \
+         `{}` from {case_source} (hash {case_hash}). {} Values the paper does not print are assumptions of the reference case \
          (docs/model.md); rocs's numbers are therefore not expected to equal the paper's, and differences are shown.",
         env!("CARGO_PKG_VERSION"),
         summary["case_name"].as_str().unwrap_or("?"),
