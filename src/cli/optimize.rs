@@ -318,14 +318,14 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
                     100.0 * (score(d) / nominal_score - 1.0) * goal.sign
                 ),
             ]);
-            rows.push((
-                label.clone(),
-                d.label.clone(),
-                d.x.clone(),
-                d.evaluations,
-                score(d) * goal.sign,
-                d.runs.iter().map(|r| r.summary.clone()).collect::<Vec<_>>(),
-            ));
+            rows.push(DesignRow {
+                target: label.clone(),
+                design: d.label.clone(),
+                values: d.x.clone(),
+                evaluations: d.evaluations,
+                objective: score(d) * goal.sign,
+                summaries: d.runs.iter().map(|r| r.summary.clone()).collect(),
+            });
         }
         let mut cost = serde_json::Map::new();
         if traces.len() == 2 {
@@ -352,14 +352,13 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         }
         json_targets.push(serde_json::json!({"target": label, "optimisers": iteration_log, "simulations_to_common_level": cost}));
         if let Some(b) = best {
-            per_target_best.push((
-                target.clone(),
-                designs.swap_remove(b),
-                designs.swap_remove(0),
-            ));
+            per_target_best.push(TargetBest {
+                target: target.clone(),
+                optimum: designs.swap_remove(b),
+                nominal: designs.swap_remove(0),
+            });
         }
     }
-    let names = space.names();
     let mut csv = format!(
         "target,design,evaluations,objective_{}",
         goal.quantity.column()
@@ -373,12 +372,15 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         }
     }
     csv.push('\n');
-    for (target, design, x, evaluations, objective, summaries) in &rows {
-        csv.push_str(&format!("{target},{design},{evaluations},{objective}"));
-        for v in x {
+    for r in &rows {
+        csv.push_str(&format!(
+            "{},{},{},{}",
+            r.target, r.design, r.evaluations, r.objective
+        ));
+        for v in &r.values {
             csv.push_str(&format!(",{v}"));
         }
-        for s in summaries {
+        for s in &r.summaries {
             for q in [Quantity::Std, Quantity::Max, Quantity::Min] {
                 csv.push_str(&format!(",{}", q.of(s)));
             }
@@ -392,32 +394,23 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
             "rocs_version": env!("CARGO_PKG_VERSION"),
             "variables": space.parameters,
             "objective": goal.quantity,
-            "designs": rows.iter().map(|(t, d, x, e, o, s)| serde_json::json!({
-                "target": t, "design": d, "values": x, "evaluations": e, "objective": o, "summaries": s,
-            })).collect::<Vec<_>>(),
+            "designs": rows,
             "optimisers": json_targets,
         }),
     )?;
-    write_figures(&args.out, &speeds, &rows, &per_target_best, &names)?;
+    write_figures(&args.out, &speeds, &rows, &per_target_best)?;
     print!("{}", table.render());
     // Fig. 11 in numbers: the optimum of the highest single-speed target at the other speeds.
-    if let Some((target, optimum, nominal)) = per_target_best
-        .iter()
-        .filter(|b| b.0.len() == 1)
-        .max_by(|a, b| a.0[0].0.total_cmp(&b.0[0].0))
-    {
-        for (i, &v) in speeds
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| **v != target[0].0)
-        {
+    if let Some(top) = highest_single_speed(&per_target_best) {
+        let top_speed = top.target[0].0;
+        for (i, &v) in speeds.iter().enumerate().filter(|(_, v)| **v != top_speed) {
             let (a, b) = (
-                &nominal.runs[i].summary.statistics,
-                &optimum.runs[i].summary.statistics,
+                &top.nominal.runs[i].summary.statistics,
+                &top.optimum.runs[i].summary.statistics,
             );
             println!(
                 "cross-speed: the {} km/h optimum at {} km/h: σ {:.2} → {:.2} N ({:+.1} %), max {:.1} → {:.1} N, min {:.1} → {:.1} N",
-                speed_label(target[0].0), speed_label(v), a.std, b.std, 100.0 * (b.std / a.std - 1.0), a.max, b.max, a.min, b.min
+                speed_label(top_speed), speed_label(v), a.std, b.std, 100.0 * (b.std / a.std - 1.0), a.max, b.max, a.min, b.min
             );
         }
     }
@@ -476,48 +469,50 @@ fn target_file(target: &[(f64, f64)]) -> String {
 }
 
 /// The best rocs design of a target and the nominal design, both verified at every speed.
-type TargetBest = (Vec<(f64, f64)>, Design, Design);
+struct TargetBest {
+    target: Vec<(f64, f64)>,
+    optimum: Design,
+    nominal: Design,
+}
 
-type Row = (
-    String,
-    String,
-    Vec<f64>,
-    usize,
-    f64,
-    Vec<rocs::simulation::SpeedSummary>,
-);
+/// One verified design of one target, as written to optimum.csv and optimum.json.
+#[derive(serde::Serialize)]
+struct DesignRow {
+    target: String,
+    design: String,
+    values: Vec<f64>,
+    evaluations: usize,
+    objective: f64,
+    summaries: Vec<rocs::simulation::SpeedSummary>,
+}
+
+/// The single-speed target with the highest speed (the cross-speed check of Fig. 11).
+fn highest_single_speed(best: &[TargetBest]) -> Option<&TargetBest> {
+    best.iter()
+        .filter(|b| b.target.len() == 1)
+        .max_by(|a, b| a.target[0].0.total_cmp(&b.target[0].0))
+}
+
+/// The distinct items in order of first appearance.
+fn first_seen(items: impl Iterator<Item = String>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for i in items {
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
+}
 
 fn write_figures(
     out: &Path,
     speeds: &[f64],
-    rows: &[Row],
+    rows: &[DesignRow],
     best: &[TargetBest],
-    _names: &[String],
 ) -> Result<()> {
     // Fig. 8: σ of each design at its target speed.
-    let designs: Vec<String> = {
-        let mut d: Vec<String> = rows.iter().map(|r| r.1.clone()).collect();
-        d.dedup();
-        let mut seen = Vec::new();
-        d.retain(|x| {
-            if seen.contains(x) {
-                false
-            } else {
-                seen.push(x.clone());
-                true
-            }
-        });
-        d
-    };
-    let targets: Vec<String> = {
-        let mut t: Vec<String> = Vec::new();
-        for r in rows {
-            if !t.contains(&r.0) {
-                t.push(r.0.clone());
-            }
-        }
-        t
-    };
+    let designs = first_seen(rows.iter().map(|r| r.design.clone()));
+    let targets = first_seen(rows.iter().map(|r| r.target.clone()));
     let groups = targets
         .iter()
         .map(|t| {
@@ -531,8 +526,8 @@ fn write_figures(
                     .iter()
                     .map(|d| {
                         rows.iter()
-                            .find(|r| &r.0 == t && &r.1 == d)
-                            .map_or(0.0, |r| r.5[speed_index].statistics.std)
+                            .find(|r| &r.target == t && &r.design == d)
+                            .map_or(0.0, |r| r.summaries[speed_index].statistics.std)
                     })
                     .collect(),
                 errors: None,
@@ -579,13 +574,13 @@ fn write_figures(
     };
     let panels: Vec<Panel> = best
         .iter()
-        .map(|(target, optimum, nominal)| {
-            let i = speeds.iter().position(|v| *v == target[0].0).unwrap_or(0);
+        .map(|b| {
+            let i = speeds.iter().position(|v| *v == b.target[0].0).unwrap_or(0);
             history_panel(
                 format!("{} km/h", speed_label(speeds[i])),
                 i,
-                nominal,
-                optimum,
+                &b.nominal,
+                &b.optimum,
             )
         })
         .collect();
@@ -599,14 +594,11 @@ fn write_figures(
         380 * best.len().max(1) as u32,
     )?;
     // Fig. 11: the optimum of the highest speed at the other speeds.
-    if let Some((_, optimum, nominal)) = best
-        .iter()
-        .filter(|b| b.0.len() == 1)
-        .max_by(|a, b| a.0[0].0.total_cmp(&b.0[0].0))
-    {
+    if let Some(highest) = highest_single_speed(best) {
+        let (optimum, nominal) = (&highest.optimum, &highest.nominal);
         let top = speeds
             .iter()
-            .position(|v| *v == best.iter().map(|b| b.0[0].0).fold(f64::MIN, f64::max))
+            .position(|v| *v == highest.target[0].0)
             .unwrap_or(0);
         let panels: Vec<Panel> = (0..speeds.len())
             .filter(|&i| i != top)
