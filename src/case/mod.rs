@@ -21,6 +21,9 @@ pub const REFERENCE_CASE_TOML: &str = include_str!("default.toml");
 /// Keys that are valid although the reference case leaves them out.
 const OPTIONAL_KEYS: &[&str] = &["supports.stiffness", "supports.mass"];
 
+/// Largest number of time steps of one run: the histories of a run take 40 bytes a step.
+const MAX_TIME_STEPS: f64 = 2.5e7;
+
 /// Standard gravity [m/s²].
 pub const GRAVITY: f64 = 9.81;
 
@@ -660,6 +663,16 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
     let speeds_kmh = each("simulation.speeds_kmh", &s.speeds_kmh, positive)?;
     let window = (last_span - first_span + 1) as f64 * line.span_length;
     for (i, &v) in speeds_kmh.iter().enumerate() {
+        let steps = line.length() / (v / 3.6 * time_step);
+        if steps > MAX_TIME_STEPS {
+            return Err(CaseError::range(
+                format!("simulation.speeds_kmh[{i}]"),
+                v,
+                &format!(
+                    "too slow for the time step {time_step} s: the run would take {steps:.0} steps (at most {MAX_TIME_STEPS:.0}, about 1 GB of histories)"
+                ),
+            ));
+        }
         let samples = window / (v / 3.6 * time_step);
         if samples < 100.0 {
             return Err(CaseError::range(
@@ -835,6 +848,8 @@ mod tests {
             ("evaluation.last_span=31", "evaluation.last_span"),
             ("line.span_length=nan", "line.span_length"),
             ("simulation.speeds_kmh=[90, -5]", "simulation.speeds_kmh[1]"),
+            ("simulation.speeds_kmh=[0.001]", "simulation.speeds_kmh[0]"),
+            ("simulation.speeds_kmh=[5000]", "simulation.speeds_kmh[0]"),
         ] {
             let mut t = CaseTree::reference();
             t.set_assignment(set).unwrap();
