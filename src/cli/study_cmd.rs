@@ -288,6 +288,20 @@ fn finish(study: &Study, records: &[JobRecord], out: &Path) -> Result<()> {
     }
 }
 
+/// (change [%], σ [N]) of one parameter's successful sweep points at one speed.
+fn sigma_curve(points: &[plan::SweepPoint], parameter: &str, speed_kmh: f64) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .filter(|p| p.parameter == parameter && p.speed_kmh == speed_kmh)
+        .filter_map(|p| {
+            p.result
+                .as_ref()
+                .ok()
+                .map(|s| (p.change_pct, s.statistics.std))
+        })
+        .collect()
+}
+
 fn finish_sweep(study: &Study, records: &[JobRecord], out: &Path) -> Result<()> {
     let points = plan::sweep_points(study, records);
     let mut csv = String::from("parameter,change_pct,value,speed_kmh");
@@ -328,16 +342,7 @@ fn finish_sweep(study: &Study, records: &[JobRecord], out: &Path) -> Result<()> 
             series: names
                 .iter()
                 .map(|name| {
-                    let (x, y) = points
-                        .iter()
-                        .filter(|p| &p.parameter == name && p.speed_kmh == v)
-                        .filter_map(|p| {
-                            p.result
-                                .as_ref()
-                                .ok()
-                                .map(|s| (p.change_pct, s.statistics.std))
-                        })
-                        .unzip();
+                    let (x, y) = sigma_curve(&points, name, v).into_iter().unzip();
                     Series {
                         label: name.clone(),
                         x,
@@ -367,16 +372,7 @@ fn finish_sweep(study: &Study, records: &[JobRecord], out: &Path) -> Result<()> 
     ]);
     for name in &names {
         for &v in study.speeds() {
-            let pts: Vec<_> = points
-                .iter()
-                .filter(|p| &p.parameter == name && p.speed_kmh == v)
-                .filter_map(|p| {
-                    p.result
-                        .as_ref()
-                        .ok()
-                        .map(|s| (p.change_pct, s.statistics.std))
-                })
-                .collect();
+            let pts = sigma_curve(&points, name, v);
             if pts.is_empty() {
                 continue;
             }
