@@ -1,23 +1,9 @@
 //! The `rocs` binary end to end: outputs, exit codes, and one clear error per class of bad
 //! input with no partial outputs.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod util;
 
-fn rocs(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rocs"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("rocs runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use util::{rocs, scratch};
 
 /// A short line so that the runs take milliseconds.
 const SHORT: [&str; 6] = [

@@ -1,25 +1,16 @@
 //! `rocs slurm` without a cluster: the scripts it writes, submission through a stand-in sbatch,
 //! the error without sbatch, and the detection of failed shards on real and damaged journals.
 
+mod util;
+
 use rocs::study::batch::{shard_jobs, Shard};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("slurm_{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use util::{ok, rocs_with_path};
 
-/// Runs rocs in `dir` with `PATH` set to `path` (so that sbatch is found there or not at all).
-fn rocs_with_path(args: &[&str], dir: &Path, path: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rocs"))
-        .args(args)
-        .current_dir(dir)
-        .env("PATH", path)
-        .output()
-        .expect("rocs runs")
+fn scratch(name: &str) -> PathBuf {
+    util::scratch(&format!("slurm_{name}"))
 }
 
 fn rocs(args: &[&str], dir: &Path) -> Output {
@@ -27,15 +18,6 @@ fn rocs(args: &[&str], dir: &Path) -> Output {
     let empty = dir.join("empty-path");
     std::fs::create_dir_all(&empty).unwrap();
     rocs_with_path(args, dir, &empty)
-}
-
-fn ok(out: Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
 }
 
 fn read(path: PathBuf) -> String {

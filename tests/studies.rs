@@ -1,32 +1,11 @@
 //! The study commands end to end: thread-count independence, resume after a kill, shards and
 //! merge, and bad input. Short lines and small samples keep each test to seconds.
 
+mod util;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn rocs(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rocs"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("rocs runs")
-}
-
-fn ok(out: Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+use util::{ok, rocs, scratch};
 
 const SHORT: [&str; 8] = [
     "--set",
