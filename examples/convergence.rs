@@ -1,6 +1,7 @@
 //! Convergence of the default discretisation at every speed from 40 to 250 km/h, on the full
-//! reference case: `cargo run --release --example convergence [-- SPEEDS]` (default speeds
-//! 40,60,80,90,100,120,140,150,160,180,200,225,250; about 10 minutes on 2 cores).
+//! reference case: `cargo run --release --example convergence [-- SPEEDS [CASE.toml]]` (default
+//! speeds 40,60,80,90,100,120,140,150,160,180,200,225,250; a few minutes on 2 cores), or on
+//! another case, e.g. `-- 40,80,120 examples/cases/metro.toml`.
 //!
 //! For each speed it runs the default (`time_step = "auto"`, `elements_per_span` of the
 //! case), the paper's discretisation (Δt = 1 ms, 8 elements per span) and a fine reference with
@@ -12,8 +13,8 @@ use rayon::prelude::*;
 use rocs::case::{Case, CaseTree};
 use rocs::simulation::SpeedSummary;
 
-fn run(time_step: f64, elements_per_span: usize, speed: f64) -> SpeedSummary {
-    let mut tree = CaseTree::reference();
+fn run(base: &CaseTree, time_step: f64, elements_per_span: usize, speed: f64) -> SpeedSummary {
+    let mut tree = base.clone();
     tree.set("simulation.time_step", toml::Value::Float(time_step))
         .and_then(|_| {
             tree.set(
@@ -37,15 +38,19 @@ fn main() {
         .split(',')
         .map(|s| s.parse().expect("a speed in km/h"))
         .collect();
-    let default = Case::reference();
+    let base = match std::env::args().nth(2) {
+        Some(file) => CaseTree::from_file(std::path::Path::new(&file)).expect("a valid case file"),
+        None => CaseTree::reference(),
+    };
+    let default: Case = base.build().expect("a valid case");
     let per = default.line.elements_per_span;
     let rows: Vec<String> = speeds
         .par_iter()
         .map(|&v| {
             let dt = default.time_step(v);
-            let reference = run(dt / 10.0, 4 * per, v);
+            let reference = run(&base, dt / 10.0, 4 * per, v);
             let new = rocs::simulation::run(&default, v).expect("run").summary;
-            let old = run(1e-3, 8, v);
+            let old = run(&base, 1e-3, 8, v);
             let r = &reference.statistics;
             let cells = |s: &SpeedSummary| {
                 let s = &s.statistics;
@@ -67,7 +72,8 @@ fn main() {
         })
         .collect();
     println!(
-        "Default: time_step = {}, {per} elements per span; reference: Δt/10, {} elements per span.\n",
+        "Case {}. Default: time_step = {}, {per} elements per span; reference: Δt/10, {} elements per span.\n",
+        default.name,
         default.simulation.time_step,
         4 * per
     );

@@ -183,31 +183,33 @@ impl BandMatrix {
     }
 }
 
-/// A pair of symmetric band matrices `(A, B)` stored for the product `y ← y + A x + B z`:
-/// each row holds its full band `i−b..=i+b` of both matrices, so every output is a dot product
-/// and rows do not depend on each other (the symmetric storage would make each row update
-/// its predecessors' outputs, a chain through memory).
+/// A pair of symmetric band matrices `(A, B)` stored for the product `y ← A x + B z`, by
+/// diagonals: diagonal `d` (offset `d − b`) of each matrix is one contiguous array over the
+/// rows, zero where it leaves the matrix. The product then runs one diagonal at a time over
+/// all rows: each pass is a loop of independent multiply-adds over contiguous memory, which
+/// the compiler vectorises (a row-by-row dot product is a chain of dependent additions and
+/// does not vectorise). The additions of each row are still made in the order of its band,
+/// left to right, so the result is bit for bit that of the row-wise dot product.
 #[derive(Debug, Clone)]
 pub struct BandPairOperator {
     size: usize,
     pub(crate) bandwidth: usize,
-    // Row i: [A[i][i−b..=i+b], B[i][i−b..=i+b]], zero outside the matrix.
-    pub(crate) rows: Vec<f64>,
+    // diagonals[(2 * d + m) * n + i] = matrix m (A: 0, B: 1) at (i, i + d − b), 0 outside.
+    pub(crate) diagonals: Vec<f64>,
 }
 
 impl BandPairOperator {
-    /// Stores `a` and `b` (same size and bandwidth) for [`BandPairOperator::mul_add_into`].
+    /// Stores `a` and `b` (same size and bandwidth) for [`BandPairOperator::mul_into`].
     pub fn new(a: &BandMatrix, b: &BandMatrix) -> Self {
         assert_eq!((a.size, a.bandwidth), (b.size, b.bandwidth));
         let (n, w) = (a.size, a.bandwidth);
-        let width = 2 * w + 1;
-        let mut rows = vec![0.0; n * 2 * width];
-        for i in 0..n {
+        let mut diagonals = vec![0.0; 2 * (2 * w + 1) * n];
+        for d in 0..2 * w + 1 {
             for (m, matrix) in [a, b].into_iter().enumerate() {
-                for d in 0..width {
+                for i in 0..n {
                     let j = i as isize + d as isize - w as isize;
                     if (0..n as isize).contains(&j) {
-                        rows[(2 * i + m) * width + d] = matrix.get(i, j as usize);
+                        diagonals[(2 * d + m) * n + i] = matrix.get(i, j as usize);
                     }
                 }
             }
@@ -215,59 +217,75 @@ impl BandPairOperator {
         Self {
             size: n,
             bandwidth: w,
-            rows,
+            diagonals,
         }
     }
 
-    /// `y ← y + A x + B z`.
-    pub fn mul_add_into(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
-        assert!(x.len() == self.size && z.len() == self.size && y.len() == self.size);
-        match self.bandwidth {
-            1 => self.kernel::<3>(x, z, y),
-            3 => self.kernel::<7>(x, z, y),
-            _ => self.edges(0..self.size, x, z, y),
-        }
-    }
-
-    /// Rows whose band reaches past the matrix edge (or any rows, for an unusual bandwidth).
-    fn edges(&self, rows: std::ops::Range<usize>, x: &[f64], z: &[f64], y: &mut [f64]) {
+    /// `y ← A x + B z`; allocates nothing.
+    pub fn mul_into(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
         let (n, w) = (self.size, self.bandwidth);
-        let width = 2 * w + 1;
+        assert!(x.len() == n && z.len() == n && y.len() == n);
+        let done = match w {
+            1 => self.blocks::<3>(x, z, y),
+            3 => self.blocks::<7>(x, z, y),
+            _ => 0..0,
+        };
+        let head = done.start.min(n);
+        self.rows(0..head, x, z, y);
+        self.rows(done.end.max(head)..n, x, z, y);
+    }
+
+    /// Any rows, one at a time (the edges, whose band leaves the matrix, and what the blocks
+    /// leave over).
+    fn rows(&self, rows: std::ops::Range<usize>, x: &[f64], z: &[f64], y: &mut [f64]) {
+        let (n, w) = (self.size, self.bandwidth);
         for i in rows {
-            let (ra, rb) = self.rows[2 * i * width..(2 * i + 2) * width].split_at(width);
             let mut acc = 0.0;
-            for d in 0..width {
+            for d in 0..2 * w + 1 {
                 let j = i + d;
                 if j >= w && j - w < n {
-                    acc += ra[d] * x[j - w] + rb[d] * z[j - w];
+                    let (a, b) = (
+                        self.diagonals[2 * d * n + i],
+                        self.diagonals[(2 * d + 1) * n + i],
+                    );
+                    acc += a * x[j - w] + b * z[j - w];
                 }
             }
-            y[i] += acc;
+            y[i] = acc;
         }
     }
 
-    fn kernel<const W: usize>(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+    /// The rows `w..` whose band is inside the matrix, `LANES` rows at a time with the
+    /// accumulators in registers (`W = 2w + 1` diagonals); returns the rows done.
+    fn blocks<const W: usize>(
+        &self,
+        x: &[f64],
+        z: &[f64],
+        y: &mut [f64],
+    ) -> std::ops::Range<usize> {
+        const LANES: usize = 8;
         let (n, w) = (self.size, self.bandwidth);
-        if n < W {
-            return self.edges(0..n, x, z, y);
-        }
-        self.edges(0..w, x, z, y);
-        for i in w..n - w {
-            let ra: &[f64; W] = self.rows[2 * i * W..(2 * i + 1) * W]
-                .try_into()
-                .expect("row");
-            let rb: &[f64; W] = self.rows[(2 * i + 1) * W..(2 * i + 2) * W]
-                .try_into()
-                .expect("row");
-            let xs: &[f64; W] = x[i - w..i - w + W].try_into().expect("band");
-            let zs: &[f64; W] = z[i - w..i - w + W].try_into().expect("band");
-            let mut acc = 0.0;
+        let start = w;
+        let full = n.saturating_sub(2 * w) / LANES;
+        for block in 0..full {
+            let i = start + block * LANES;
+            let mut acc = [0.0; LANES];
             for d in 0..W {
-                acc += ra[d] * xs[d] + rb[d] * zs[d];
+                let a: &[f64; LANES] = self.diagonals[2 * d * n + i..][..LANES]
+                    .try_into()
+                    .expect("block");
+                let b: &[f64; LANES] = self.diagonals[(2 * d + 1) * n + i..][..LANES]
+                    .try_into()
+                    .expect("block");
+                let xs: &[f64; LANES] = x[i + d - w..][..LANES].try_into().expect("block");
+                let zs: &[f64; LANES] = z[i + d - w..][..LANES].try_into().expect("block");
+                for k in 0..LANES {
+                    acc[k] += a[k] * xs[k] + b[k] * zs[k];
+                }
             }
-            y[i] += acc;
+            y[i..i + LANES].copy_from_slice(&acc);
         }
-        self.edges(n - w..n, x, z, y);
+        start..start + full * LANES
     }
 }
 
@@ -588,11 +606,11 @@ mod tests {
             let c = random_spd_band(n, b, &values[7..]);
             let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
             let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
-            let mut expect = vec![1.0; n];
+            let mut expect = vec![0.0; n];
             a.mul_add_into(&x, &mut expect);
             c.mul_add_into(&z, &mut expect);
             let mut y = vec![1.0; n];
-            BandPairOperator::new(&a, &c).mul_add_into(&x, &z, &mut y);
+            BandPairOperator::new(&a, &c).mul_into(&x, &z, &mut y);
             for i in 0..n {
                 prop_assert!((y[i] - expect[i]).abs() <= 1e-12 * (1.0 + expect[i].abs()));
             }

@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 use rocs::case::{Case, CaseTree};
+use rocs::signal::ForceStatistics;
 use rocs::simulation::{self, SpeedSummary};
 
 const SHORT: [&str; 3] = [
@@ -42,8 +43,24 @@ fn relative(a: f64, reference: f64) -> f64 {
     (a - reference).abs() / reference.abs()
 }
 
+/// The change of statistic `name` against the reference, relative to the reference value, or
+/// to the reference σ for an extreme closer to zero than one σ: a minimum near contact loss
+/// (e.g. −4 N with σ = 71 N) has no meaningful relative error of its own (docs/model.md,
+/// "Discretisation").
+fn change(name: &str, a: f64, reference: f64, sigma: f64) -> f64 {
+    let scale = if name == "σ" {
+        reference.abs()
+    } else {
+        reference.abs().max(sigma)
+    };
+    (a - reference).abs() / scale
+}
+
 fn statistics(s: &SpeedSummary) -> [(&'static str, f64); 3] {
-    let f = &s.statistics;
+    forces(&s.statistics)
+}
+
+fn forces(f: &ForceStatistics) -> [(&'static str, f64); 3] {
     [("σ", f.std), ("max", f.max), ("min", f.min)]
 }
 
@@ -59,21 +76,81 @@ fn default_discretisation_is_within_half_a_percent_of_a_tenfold_finer_one_from_4
             let fine = summary(&discretised(dt / 10.0, 4 * per), v);
             let coarse = summary(&default, v);
             let mut worst: f64 = 0.0;
+            let sigma = fine.statistics.std;
             for ((name, c), (_, f)) in statistics(&coarse).into_iter().zip(statistics(&fine)) {
                 eprintln!(
                     "{v} km/h {name}: default {c:.4} N, reference {f:.4} N ({:+.3} %)",
                     100.0 * (c - f) / f.abs()
                 );
                 assert!(
-                    relative(c, f) < 5e-3,
+                    change(name, c, f, sigma) < 5e-3,
                     "{v} km/h: {name} = {c} with Δt = {dt} s and {per} elements per span, {f} with Δt/10 and 4× elements"
                 );
-                worst = worst.max(relative(c, f));
+                worst = worst.max(change(name, c, f, sigma));
             }
             (v, worst)
         })
         .collect();
     eprintln!("worst relative change per speed: {worst:?}");
+}
+
+/// The example lines of the repository (`examples/cases/`): unequal 8–10 m spans with busbar
+/// joints, levelled supports with tolerances and two pantographs (metro, both pantographs'
+/// statistics), and a worn wire with 0.5 m wear waves. Two speeds each keep the test short; the
+/// example `convergence` runs any case at any speeds.
+#[test]
+fn default_discretisation_is_within_half_a_percent_on_the_example_lines() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cases");
+    let jobs = [
+        ("metro.toml", 60.0),
+        ("metro.toml", 120.0),
+        ("worn_wire.toml", 90.0),
+        ("worn_wire.toml", 200.0),
+    ];
+    jobs.par_iter().for_each(|&(file, v)| {
+        let tree = CaseTree::from_file(&dir.join(file)).unwrap();
+        let default = tree.build().unwrap();
+        let per = default.line.elements_per_span;
+        let mut fine = tree.clone();
+        fine.set_assignment(&format!(
+            "simulation.time_step={:e}",
+            default.time_step(v) / 10.0
+        ))
+        .unwrap();
+        fine.set_assignment(&format!("line.elements_per_span={}", 4 * per))
+            .unwrap();
+        let (coarse, fine) = (
+            simulation::run(&default, v).unwrap(),
+            simulation::run(&fine.build().unwrap(), v).unwrap(),
+        );
+        let (c, f) = (&coarse.summary, &fine.summary);
+        assert_eq!(c.pantographs.len(), f.pantographs.len());
+        // With several pantographs `pantographs` lists each one (the first included).
+        let pantographs: Vec<_> = if c.pantographs.is_empty() {
+            vec![(&c.statistics, &f.statistics)]
+        } else {
+            c.pantographs
+                .iter()
+                .zip(&f.pantographs)
+                .map(|(c, f)| (&c.statistics, &f.statistics))
+                .collect()
+        };
+        for (k, (c, f)) in pantographs.into_iter().enumerate() {
+            let sigma = f.std;
+            for ((name, c), (_, f)) in forces(c).into_iter().zip(forces(f)) {
+                eprintln!(
+                    "{file} {v} km/h pantograph {}: {name} {c:.4} N, reference {f:.4} N ({:+.3} %)",
+                    k + 1,
+                    100.0 * (c - f) / f.abs()
+                );
+                assert!(
+                    change(name, c, f, sigma) < 5e-3,
+                    "{file} at {v} km/h, pantograph {}: {name} = {c} N, reference {f} N",
+                    k + 1
+                );
+            }
+        }
+    });
 }
 
 #[test]
@@ -107,19 +184,19 @@ fn the_paper_discretisation_is_not_converged_at_90_kmh_and_the_check_says_so() {
 #[test]
 fn the_check_of_the_default_reports_a_converged_run() {
     let check = simulation::check_discretisation(&case(&[]), 150.0).unwrap();
-    assert_eq!(check.time_step_s, 2.5e-4);
-    assert_eq!(check.elements_per_span, 16);
+    assert_eq!(check.time_step_s, 5e-4);
+    assert_eq!(check.elements_per_span, 10);
     assert_eq!(check.statistics.len(), 4);
     assert!(check.worst_error_pct() < 0.5, "{check:?}");
-    // The element-passing frequency is v / l_e: 150 km/h over 0.5 m elements.
-    assert!((check.element_passing_frequency_hz - 150.0 / 3.6 / 0.5).abs() < 1e-9);
+    // The element-passing frequency is v / l_e: 150 km/h over 0.8 m elements.
+    assert!((check.element_passing_frequency_hz - 150.0 / 3.6 / 0.8).abs() < 1e-9);
 }
 
 #[test]
 fn auto_time_step_follows_its_rule_and_a_fixed_one_is_kept() {
     let auto = Case::reference();
-    // 200 steps per period of the 20 Hz cut-off, unless 20 steps per element passage is finer.
-    assert_eq!(auto.time_step(120.0), 1.0 / 4000.0);
+    // 100 steps per period of the 20 Hz cut-off, unless 20 steps per element passage is finer.
+    assert_eq!(auto.time_step(120.0), 1.0 / 2000.0);
     let l_e = auto.element_length();
     assert_eq!(auto.time_step(500.0), l_e / (20.0 * 500.0 / 3.6));
     let fixed = case(&["simulation.time_step=0.001".into()]);

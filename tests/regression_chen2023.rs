@@ -160,7 +160,7 @@ fn reference_case_optimum_is_unchanged() {
     assert_numbers_match(&expected, &json(&dir.join("opt/optimum.json")), "optimum");
 }
 
-/// The converged default (issue 12: `time_step = "auto"`, 0.25 ms here, and 16 elements per
+/// The converged default (issue 12: `time_step = "auto"`, 0.5 ms here, and 10 elements per
 /// span) is pinned too, in `tests/reference/default/summary.json`: its values at 90, 120 and
 /// 150 km/h, made by `rocs simulate --no-plots` (its `speeds` and `evaluation_window_m` kept)
 /// with the code of the branch that changed the default. They differ from the chen2023 pin

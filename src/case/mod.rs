@@ -289,7 +289,7 @@ const TIME_STEP_KEY: &str = "simulation.time_step";
 
 /// Steps per period of the filter cut-off frequency under `time_step = "auto"` (see
 /// [`TimeStep::Auto`]).
-pub const AUTO_STEPS_PER_CUTOFF_PERIOD: f64 = 200.0;
+pub const AUTO_STEPS_PER_CUTOFF_PERIOD: f64 = 100.0;
 
 /// Steps per element passage (`l_e / v`) under `time_step = "auto"` (see [`TimeStep::Auto`]).
 pub const AUTO_STEPS_PER_ELEMENT_PASSAGE: f64 = 20.0;
@@ -299,11 +299,11 @@ pub const AUTO_STEPS_PER_ELEMENT_PASSAGE: f64 = 20.0;
 pub enum TimeStep {
     /// A fixed step \[s\].
     Fixed(f64),
-    /// `Δt = min(1 / (200 f_c), l_e / (20 v))`: 200 steps per period of the filter cut-off
+    /// `Δt = min(1 / (100 f_c), l_e / (20 v))`: 100 steps per period of the filter cut-off
     /// `f_c` (the highest frequency kept in the statistics; average-acceleration Newmark then
-    /// lengthens periods in the band by at most `(π/200)²/3 = 8.2e-5`), and at least 20 steps
+    /// lengthens periods in the band by at most `(π/100)²/3 = 3.3e-4`), and at least 20 steps
     /// while the contact point crosses one element (`l_e` the element length, `v` the speed),
-    /// which binds only above 360 km/h with the default mesh. The measured convergence is in
+    /// which binds only above 288 km/h with the default mesh (0.8 m elements). The measured convergence is in
     /// docs/model.md ("Discretisation").
     Auto,
 }

@@ -116,11 +116,11 @@ impl<'s> NewmarkSystem<'s> {
         acceleration: Vec<f64>,
     ) -> Result<Self, SolveError> {
         let c = settings.coefficients();
-        let effective = structure
+        let matrix = structure
             .stiffness
             .linear_combination(1.0, &structure.mass, c[0])
-            .linear_combination(1.0, &structure.damping, c[1])
-            .factorize()?;
+            .linear_combination(1.0, &structure.damping, c[1]);
+        let effective = matrix.factorize()?;
         let n = displacement.len();
         Ok(Self {
             structure,
@@ -140,14 +140,26 @@ impl<'s> NewmarkSystem<'s> {
     /// next step for the known loads. Allocates nothing.
     pub fn predict_into(&mut self, load: &[f64], rhs: &mut [f64]) {
         let [a0, a1, a2, a3, a4, a5] = self.coefficients;
-        for i in 0..rhs.len() {
-            let (u, v, a) = (self.displacement[i], self.velocity[i], self.acceleration[i]);
-            self.mass_part[i] = a0 * u + a2 * v + a3 * a;
-            self.damping_part[i] = a1 * u + a4 * v + a5 * a;
+        // Iterators, not indices: no bounds checks, so the loop vectorises.
+        let state = self
+            .displacement
+            .iter()
+            .zip(&self.velocity)
+            .zip(&self.acceleration);
+        for ((mp, dp), ((&u, &v), &a)) in self
+            .mass_part
+            .iter_mut()
+            .zip(self.damping_part.iter_mut())
+            .zip(state)
+        {
+            *mp = a0 * u + a2 * v + a3 * a;
+            *dp = a1 * u + a4 * v + a5 * a;
         }
-        rhs.copy_from_slice(load);
         self.inertia_and_damping
-            .mul_add_into(&self.mass_part, &self.damping_part, rhs);
+            .mul_into(&self.mass_part, &self.damping_part, rhs);
+        for (r, f) in rhs.iter_mut().zip(load) {
+            *r += f;
+        }
     }
 
     /// The settings.
@@ -179,14 +191,16 @@ impl<'s> NewmarkSystem<'s> {
     pub fn advance(&mut self, new_displacement: &[f64]) {
         let [a0, _, a2, a3, _, _] = self.coefficients;
         let (dt, gamma) = (self.settings.time_step, self.settings.gamma);
-        for i in 0..new_displacement.len() {
-            let u1 = new_displacement[i];
-            let a1 = a0 * (u1 - self.displacement[i])
-                - a2 * self.velocity[i]
-                - a3 * self.acceleration[i];
-            self.velocity[i] += dt * ((1.0 - gamma) * self.acceleration[i] + gamma * a1);
-            self.acceleration[i] = a1;
-            self.displacement[i] = u1;
+        let state = self
+            .displacement
+            .iter_mut()
+            .zip(self.velocity.iter_mut())
+            .zip(self.acceleration.iter_mut());
+        for (((u, v), a), &u1) in state.zip(new_displacement) {
+            let a1 = a0 * (u1 - *u) - a2 * *v - a3 * *a;
+            *v += dt * ((1.0 - gamma) * *a + gamma * a1);
+            *a = a1;
+            *u = u1;
         }
     }
 
