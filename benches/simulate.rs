@@ -1,7 +1,7 @@
 //! Cost of one reference run and of its parts. `cargo bench` (single-threaded, release).
 //!
-//! At the converged default (`time_step = "auto"`: 0.25 ms, 16 elements per span, 962
-//! unknowns) a run at 120 km/h is 28 800 steps; the `paper_*` benchmarks use the paper's
+//! At the converged default (`time_step = "auto"`: 0.5 ms, 10 elements per span, 602
+//! unknowns) a run at 120 km/h is 14 400 steps; the `paper_*` benchmarks use the paper's
 //! discretisation (Δt = 1 ms, 8 elements per span, 482 unknowns, 7 200 steps), the default
 //! before issue 12. Per-step cost = time loop / steps.
 
@@ -101,7 +101,7 @@ fn assembly_and_statics() -> Interaction {
     Interaction::new(divan::black_box(&Case::reference())).unwrap()
 }
 
-/// The time loop alone (7200 steps).
+/// The time loop alone (14 400 steps at the default).
 #[divan::bench]
 fn time_loop_120_kmh(bencher: divan::Bencher) {
     let case = Case::reference();

@@ -22,7 +22,7 @@ fn case(sets: &[&str]) -> Case {
 /// σ and mean of a single pantograph started at `start` [m] with standstill force `force`.
 fn single_from(c: &Case, start: f64, force: f64, v: f64) -> (f64, f64) {
     let interaction = Interaction::with_collectors(
-        RailModel::vertical_from_case(c),
+        RailModel::vertical_from_case(c).expect("a valid rail"),
         vec![(pantograph_structure(&c.pantograph), force, start)],
         c.contact_stiffness,
         c.irregularity.clone(),

@@ -82,7 +82,7 @@ impl ModesResult {
 
 /// The modal view of `case` at its speeds, with `harmonics` harmonics of v/L.
 pub fn analyse(case: &Case, harmonics: usize) -> Result<ModesResult, SolveError> {
-    let rail = RailModel::from_case(case);
+    let rail = RailModel::from_case(case).map_err(SolveError::from)?;
     let modes = modal::rail_modes(&rail)?;
     let bending: Vec<f64> = modes
         .iter()

@@ -32,7 +32,7 @@ fn relative(a: f64, b: f64) -> f64 {
 
 /// Static vertical displacement at `x` of the rail of `case` under its constant loads.
 fn static_sag(case: &Case, x: f64) -> f64 {
-    let model = RailModel::vertical_from_case(case);
+    let model = RailModel::vertical_from_case(case).unwrap();
     let u = statics::displacement(&model.structure, &model.structure.gravity_load).unwrap();
     model.displacement_at(x, &u)
 }
@@ -98,7 +98,7 @@ fn a_point_mass_at_mid_span_sags_by_the_closed_form_and_vibrates_at_the_exact_fr
     }
     let beta = 2.0 * 0.5 * (lo + hi) / l;
     let exact_hz = beta * beta * (EI / RHO_A).sqrt() / (2.0 * PI);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     let first = modal::rail_modes(&model)
         .unwrap()
         .into_iter()
@@ -243,7 +243,7 @@ fn periodic_point_masses_get_nodes_and_their_weight() {
     let xs: Vec<f64> = c.rail.point_masses.iter().map(|p| p.x).collect();
     assert_eq!(xs.len(), 17);
     assert_eq!(xs[16], 197.0);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     for &x in &xs {
         assert_eq!(model.mesh.node_x[model.mesh.nearest_node(x)], x);
     }
@@ -261,7 +261,7 @@ fn periodic_point_masses_get_nodes_and_their_weight() {
 
 /// Support displacements of the static equilibrium under the constant loads.
 fn support_displacements(c: &Case) -> Vec<f64> {
-    let model = RailModel::vertical_from_case(c);
+    let model = RailModel::vertical_from_case(c).unwrap();
     let u = statics::displacement(&model.structure, &model.structure.gravity_load).unwrap();
     model
         .mesh
@@ -471,7 +471,7 @@ fn a_harmonic_irregularity_on_a_rigid_rail_gives_the_chain_frequency_response() 
         "evaluation.first_span=2",
         "evaluation.last_span=49",
     ]);
-    let full = RailModel::vertical_from_case(&c);
+    let full = RailModel::vertical_from_case(&c).unwrap();
     let mut restrained: Vec<(usize, Dof)> =
         (0..full.mesh.n_nodes()).map(|n| (n, Dof::Axial)).collect();
     restrained.extend(full.mesh.support_nodes.iter().map(|&n| (n, Dof::Vertical)));
@@ -599,7 +599,7 @@ fn two_pantographs_at_walking_pace_carry_the_static_two_contact_forces_and_close
     assert_eq!(h.position[0], 10.0);
     assert_eq!(h.trailing[0].position[0], 0.0);
     assert_eq!(*h.position.last().unwrap(), 32.0);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     let solve = |load: &[f64]| statics::displacement(&model.structure, load).unwrap();
     let wg = solve(&model.structure.gravity_load);
     let influence = |at: f64, from: f64| {

@@ -3,16 +3,17 @@
 
 Needs python3 with numpy and scipy (`pip install numpy scipy`). Not used by the Rust code or
 its tests. Usage: python3 tools/newmark_band_scipy.py [ELEMENTS_PER_SPAN] [STEPS]
-(default 16 elements per span, the converged default; 8 = the paper's discretisation).
+(default 10 elements per span at Δt = 0.5 ms, the converged default; 8 = the paper's
+discretisation, at Δt = 1 ms).
 
 The same discretised model as rocs's reference case: 30 spans of 8 m, Euler-Bernoulli Hermite
 beam elements (EI = 2.1e5 N m², ρA = 8.1 kg/m, consistent mass), a spring 8.45e4 N/m and mass
 0.87 kg at each support, Rayleigh damping C = 0.0125 M + 1e-4 K, average-acceleration Newmark
-at Δt = 0.25 ms, and a 3-mass pantograph in penalty contact solved inside each step by
+at Δt = 0.5 ms (1 ms with 8 elements per span), and a 3-mass pantograph in penalty contact solved inside each step by
 condensation, as rocs does. Per step: the predictor (two banded products), one banded Cholesky
 solve of the rail (scipy.linalg.cho_solve_banded, factor computed once), the unit-load
 response (a second solve: SciPy has no local solve), the contact force, and the update. It
-prints the time per step and per run of 28 800 steps (120 km/h) so that it can be set beside
+prints the time per step and per run of 14 400 steps (120 km/h; 7 200 at 1 ms) so that it can be set beside
 `cargo bench` (README, Performance).
 """
 import sys
@@ -22,11 +23,11 @@ import numpy as np
 from scipy.linalg import cholesky_banded, cho_solve_banded
 from scipy.sparse import csr_matrix
 
-per = int(sys.argv[1]) if len(sys.argv) > 1 else 16
+per = int(sys.argv[1]) if len(sys.argv) > 1 else 10
 steps = int(sys.argv[2]) if len(sys.argv) > 2 else 4000
 spans, L, EI, rhoA = 30, 8.0, 2.1e5, 8.1
 ks, ms, alpha, beta = 8.45e4, 0.87, 0.0125, 1e-4
-dt, v = 2.5e-4 if per != 8 else 1e-3, 120 / 3.6
+dt, v = 5e-4 if per != 8 else 1e-3, 120 / 3.6
 n_el = spans * per
 le = L / per
 n = 2 * (n_el + 1)  # (w, θ) per node; half-bandwidth 3

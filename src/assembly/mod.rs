@@ -45,22 +45,29 @@ pub struct RailModel {
 impl RailModel {
     /// Builds the rail of `case`: nodes at its supports and features, its end conditions,
     /// point masses, segments and the installation of its supports.
-    pub fn from_case(case: &Case) -> Self {
+    ///
+    /// # Errors
+    /// [`LinalgError`] if the statics of a levelled installation cannot be solved (a rail whose
+    /// supports do not hold it).
+    pub fn from_case(case: &Case) -> Result<Self, LinalgError> {
         Self::from_case_with(case, DofMap::rail_with)
     }
 
     /// Builds the rail of `case` for the vertical problem: without its axial DOFs when they
     /// decouple (always for a straight rail), which removes a third of the unknowns from
     /// every time step without changing the result.
-    pub fn vertical_from_case(case: &Case) -> Self {
-        let full = Self::from_case(case);
+    pub fn vertical_from_case(case: &Case) -> Result<Self, LinalgError> {
+        let full = Self::from_case(case)?;
         if !full.axial_decoupled() {
-            return full;
+            return Ok(full);
         }
         Self::from_case_with(case, DofMap::rail_vertical_with)
     }
 
-    fn from_case_with(case: &Case, dof_map: fn(&RailMesh, &[(usize, Dof)]) -> DofMap) -> Self {
+    fn from_case_with(
+        case: &Case,
+        dof_map: fn(&RailMesh, &[(usize, Dof)]) -> DofMap,
+    ) -> Result<Self, LinalgError> {
         let rail = &case.rail;
         let features: Vec<f64> = rail
             .point_masses
@@ -106,11 +113,9 @@ impl RailModel {
             case.simulation.gravity,
         );
         if !case.installation.is_plain() {
-            model
-                .install_supports(&supports, &case.installation)
-                .expect("a rail on its supports is positive definite");
+            model.install_supports(&supports, &case.installation)?;
         }
-        model
+        Ok(model)
     }
 
     /// Adds the loads of the supports' installation to the constant load vector: a support
@@ -376,9 +381,9 @@ mod tests {
     #[test]
     fn straight_rail_is_axially_decoupled_and_the_vertical_model_drops_the_axial_dofs() {
         let case = Case::reference();
-        let full = RailModel::from_case(&case);
+        let full = RailModel::from_case(&case).unwrap();
         assert!(full.axial_decoupled());
-        let vertical = RailModel::vertical_from_case(&case);
+        let vertical = RailModel::vertical_from_case(&case).unwrap();
         assert_eq!(vertical.dofs.n_equations(), 2 * full.mesh.n_nodes());
         // Same vertical static response with and without the axial block.
         let u_full =
@@ -401,7 +406,7 @@ mod tests {
     #[test]
     fn gravity_load_is_the_total_weight() {
         let case = Case::reference();
-        let model = RailModel::from_case(&case);
+        let model = RailModel::from_case(&case).unwrap();
         let vertical: f64 = (0..model.mesh.n_nodes())
             .filter_map(|n| model.dofs.equation(n, Dof::Vertical))
             .map(|e| model.structure.gravity_load[e])

@@ -102,7 +102,7 @@ impl Interaction {
     /// `x = 0`, each other one its distance ahead of it; a pantograph whose static force is
     /// referenced to the window mean gets the pre-load that makes it so.
     pub fn new(case: &Case) -> Result<Self, SolveError> {
-        let rail = RailModel::vertical_from_case(case);
+        let rail = RailModel::vertical_from_case(case)?;
         let last = case.trailing.last().map_or(0.0, |p| p.distance);
         let collectors = case
             .pantographs()

@@ -153,7 +153,7 @@ mod tests {
         // The band of a long periodic line contains its span-periodic frequency.
         let case = Case::reference();
         let f0 = span_periodic_frequencies(&case).unwrap()[0];
-        let bending: Vec<f64> = rail_modes(&RailModel::from_case(&case))
+        let bending: Vec<f64> = rail_modes(&RailModel::from_case(&case).unwrap())
             .unwrap()
             .into_iter()
             .filter(|m| m.kind == ModeKind::Bending)
