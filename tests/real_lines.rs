@@ -144,8 +144,11 @@ fn two_unequal_spans_on_rigid_supports_follow_the_three_moment_equation() {
     // rail's weight: M_B = −q (L₁³ + L₂³) / (8 (L₁ + L₂)), and in span 1
     // w(x) = q (2 L₁ x³ − x⁴ − L₁³ x)/(24 EI) + M_B (x³ − L₁² x)/(6 L₁ EI).
     // The middle spring of 1e15 N/m gives way by R/k < 1e-12 m; tolerance 1e-8.
+    // 16 elements per span put nodes at x = 2, 4, 6 m, where the exact sag is compared (the
+    // Hermite FE solution is exact at the nodes).
     let c = case(&[
         "line.span_lengths=[8.0, 11.5]",
+        "line.elements_per_span=16",
         "line.ends=pinned",
         "rail.beam=euler-bernoulli",
         "supports.model=explicit",
