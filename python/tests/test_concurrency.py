@@ -39,20 +39,21 @@ def test_rocs_releases_the_gil(call):
 
 
 def test_two_python_threads_simulate_concurrently():
-    # Two Python threads, each running two simulations on one Rust thread, against the same
-    # four runs in one thread, and on two threads inside Rust (no GIL involved). Released GIL:
+    # Two Python threads, each running three simulations on one Rust thread, against the same
+    # six runs in one thread, and on two threads inside Rust (no GIL involved). Three runs each
+    # (0.1-0.2 s per run at the default) keep the timings well above scheduling noise. Released GIL:
     # the two Python threads take about the Rust-parallel time; held GIL: the sequential time.
     case = rocs.Case.reference()
 
     def one():
-        rocs.simulate_many([case] * 2, 150, threads=1)
+        rocs.simulate_many([case] * 3, 150, threads=1)
 
     def sequential():
         one()
         one()
 
     def rust_parallel():
-        rocs.simulate_many([case] * 4, 150, threads=2)
+        rocs.simulate_many([case] * 6, 150, threads=2)
 
     def python_threads():
         threads = [threading.Thread(target=one) for _ in range(2)]
@@ -72,7 +73,7 @@ def test_two_python_threads_simulate_concurrently():
         for f in times:
             times[f].append(timed(f))
     seq, rust, py = (min(times[f]) for f in times)
-    print(f"4 runs: one thread {seq:.2f} s, two Rust threads {rust:.2f} s, "
+    print(f"6 runs: one thread {seq:.2f} s, two Rust threads {rust:.2f} s, "
           f"two Python threads {py:.2f} s")
     if rust > 0.85 * seq:
         pytest.skip(f"no second core free on this machine (two Rust threads {rust:.2f} s, "
