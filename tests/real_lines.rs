@@ -958,3 +958,185 @@ fn simulate_writes_per_pantograph_statistics_and_columns() {
     assert!(s["speeds"][0].get("pantographs").is_none());
     assert!(s["speeds"][0].get("standstill_force_N").is_none());
 }
+
+/// Two pantographs in motion, 16 m (two spans) apart on a 6-span line at 100 km/h: rocs's
+/// partitioned step (rail predictor, local unit solves, condensed contacts, Newmark) against
+/// the same model written here as one monolithic ODE system — rail `M ü + C u̇ + K u = F_g +
+/// Σ f_k N(x_k)`, each chain `M_p z̈ + C_p ż + K_p z = (F₀ − f_k) e₁`, `f_k = max(0, F₀ +
+/// k_c (z₁ − (w(x_k) − w₀_k)))` — integrated with classical Runge–Kutta (RK4) at 1e-5 s from
+/// the same standstill equilibrium. The rail matrices, the point-load weights and the static
+/// solve are rocs's (checked against closed forms above); the time integration, the coupling
+/// of the two contacts and the moving loads are independent. Both pantographs' forces agree to
+/// 0.05 N (of 110 N) at Δt = 0.1 ms, and the difference falls as Δt² (Newmark's order): the
+/// two computations converge to the same solution.
+#[test]
+fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
+    let sets = [
+        "line.n_spans=6",
+        "line.elements_per_span=8",
+        "rail.beam=euler-bernoulli",
+        "evaluation.from_m=20.0",
+        "evaluation.to_m=28.0",
+        "pantograph.trailing=[{ distance = 16.0 }]",
+    ];
+    let (kmh, distance) = (100.0, 16.0);
+    let v = kmh / 3.6;
+    let rocs_forces = |dt: f64| {
+        let c = case(
+            &[
+                &sets[..],
+                &[format!("simulation.time_step={dt:e}").as_str()],
+            ]
+            .concat(),
+        );
+        let interaction = Interaction::new(&c).unwrap();
+        let h = interaction
+            .run(
+                v,
+                simulation::newmark_settings(&c, kmh).unwrap(),
+                c.evaluation_window(),
+            )
+            .unwrap();
+        (
+            h.time.clone(),
+            h.contact_force.clone(),
+            h.trailing[0].contact_force.clone(),
+        )
+    };
+
+    // The monolithic system, state y = (u, u̇, z₁, ż₁, z₂, ż₂) (z_k: chain k's 3 masses).
+    let c = case(&sets);
+    let model = RailModel::vertical_from_case(&c).unwrap();
+    let s = &model.structure;
+    let n = s.mass.size();
+    let mass = s.mass.factorize().unwrap();
+    let (f0, kc) = (c.pantograph.static_force, c.contact_stiffness);
+    let starts = [distance, 0.0];
+    let mut standstill_load = s.gravity_load.clone();
+    for &x in &starts {
+        model.add_point_load(x, f0, &mut standstill_load);
+    }
+    let u0 = statics::displacement(s, &standstill_load).unwrap();
+    let w0: Vec<f64> = starts
+        .iter()
+        .map(|&x| model.displacement_at(x, &u0))
+        .collect();
+    let (pm, pk, pc) = (
+        c.pantograph.masses.clone(),
+        c.pantograph.stiffnesses.clone(),
+        c.pantograph.dampings.clone(),
+    );
+    let forces = |t: f64, y: &[f64]| -> [f64; 2] {
+        let u = &y[..n];
+        std::array::from_fn(|k| {
+            let z1 = y[2 * n + 6 * k];
+            let w = model.displacement_at(starts[k] + v * t, u);
+            (f0 + kc * (z1 - (w - w0[k]))).max(0.0)
+        })
+    };
+    let derivative = |t: f64, y: &[f64], dy: &mut [f64]| {
+        let (u, du) = y[..2 * n].split_at(n);
+        let f = forces(t, y);
+        // Rail: M ü = F_g + Σ f N − C u̇ − K u.
+        let mut rhs = s.gravity_load.clone();
+        for k in 0..2 {
+            model.add_point_load(starts[k] + v * t, f[k], &mut rhs);
+        }
+        let (mut cv, mut ku) = (vec![0.0; n], vec![0.0; n]);
+        s.damping.mul_add_into(du, &mut cv);
+        s.stiffness.mul_add_into(u, &mut ku);
+        for i in 0..n {
+            rhs[i] -= cv[i] + ku[i];
+        }
+        mass.solve_in_place(&mut rhs);
+        dy[..n].copy_from_slice(du);
+        dy[n..2 * n].copy_from_slice(&rhs);
+        // Chains: spring/damper i between mass i and i + 1, the last to the ground.
+        for k in 0..2 {
+            let o = 2 * n + 6 * k;
+            let (z, dz) = ([y[o], y[o + 2], y[o + 4]], [y[o + 1], y[o + 3], y[o + 5]]);
+            let link = |i: usize| {
+                let (zn, dzn) = if i < 2 {
+                    (z[i + 1], dz[i + 1])
+                } else {
+                    (0.0, 0.0)
+                };
+                pk[i] * (z[i] - zn) + pc[i] * (dz[i] - dzn)
+            };
+            let acc = [
+                (f0 - f[k] - link(0)) / pm[0],
+                (link(0) - link(1)) / pm[1],
+                (link(1) - link(2)) / pm[2],
+            ];
+            for i in 0..3 {
+                dy[o + 2 * i] = dz[i];
+                dy[o + 2 * i + 1] = acc[i];
+            }
+        }
+    };
+    let (t_newmark, f_lead, f_trail) = rocs_forces(1e-4);
+    let substeps = 10;
+    let h = 1e-4 / substeps as f64;
+    let size = 2 * n + 12;
+    let mut y = vec![0.0; size];
+    y[..n].copy_from_slice(&u0);
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; size],
+        vec![0.0; size],
+        vec![0.0; size],
+        vec![0.0; size],
+        vec![0.0; size],
+    );
+    let mut reference = vec![forces(0.0, &y)];
+    for step in 0..(t_newmark.len() - 1) * substeps {
+        let t = step as f64 * h;
+        derivative(t, &y, &mut k1);
+        for i in 0..size {
+            tmp[i] = y[i] + 0.5 * h * k1[i];
+        }
+        derivative(t + 0.5 * h, &tmp, &mut k2);
+        for i in 0..size {
+            tmp[i] = y[i] + 0.5 * h * k2[i];
+        }
+        derivative(t + 0.5 * h, &tmp, &mut k3);
+        for i in 0..size {
+            tmp[i] = y[i] + h * k3[i];
+        }
+        derivative(t + h, &tmp, &mut k4);
+        for i in 0..size {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if (step + 1) % substeps == 0 {
+            reference.push(forces(t + h, &y));
+        }
+    }
+    assert_eq!(reference.len(), t_newmark.len());
+    let difference = |lead: &[f64], trail: &[f64], every: usize| {
+        lead.iter()
+            .zip(trail)
+            .enumerate()
+            .map(|(i, (a, b))| {
+                let r = reference[i * every];
+                (a - r[0]).abs().max((b - r[1]).abs())
+            })
+            .fold(0.0, f64::max)
+    };
+    let fine = difference(&f_lead, &f_trail, 1);
+    let (_, f_lead2, f_trail2) = rocs_forces(2e-4);
+    let coarse = difference(&f_lead2, &f_trail2, 2);
+    let swing = reference
+        .iter()
+        .map(|r| (r[0] - f0).abs().max((r[1] - f0).abs()))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "two pantographs, 100 km/h: largest force difference to RK4 {fine:.2e} N at Δt = 0.1 ms, \
+         {coarse:.2e} N at 0.2 ms (ratio {:.2}); largest deviation from F₀ {swing:.1} N",
+        coarse / fine
+    );
+    assert!(swing > 5.0, "the forces do vary ({swing} N)");
+    assert!(fine < 0.05, "{fine} N");
+    assert!(
+        (3.0..5.0).contains(&(coarse / fine)),
+        "order: {coarse} / {fine}"
+    );
+}
