@@ -1039,8 +1039,8 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         let f = forces(t, y);
         // Rail: M ü = F_g + Σ f N − C u̇ − K u.
         let mut rhs = s.gravity_load.clone();
-        for k in 0..2 {
-            model.add_point_load(starts[k] + v * t, f[k], &mut rhs);
+        for (x0, fk) in starts.iter().zip(f) {
+            model.add_point_load(x0 + v * t, fk, &mut rhs);
         }
         let (mut cv, mut ku) = (vec![0.0; n], vec![0.0; n]);
         s.damping.mul_add_into(du, &mut cv);
@@ -1052,7 +1052,7 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         dy[..n].copy_from_slice(du);
         dy[n..2 * n].copy_from_slice(&rhs);
         // Chains: spring/damper i between mass i and i + 1, the last to the ground.
-        for k in 0..2 {
+        for (k, fk) in f.iter().enumerate() {
             let o = 2 * n + 6 * k;
             let (z, dz) = ([y[o], y[o + 2], y[o + 4]], [y[o + 1], y[o + 3], y[o + 5]]);
             let link = |i: usize| {
@@ -1064,7 +1064,7 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
                 pk[i] * (z[i] - zn) + pc[i] * (dz[i] - dzn)
             };
             let acc = [
-                (f0 - f[k] - link(0)) / pm[0],
+                (f0 - fk - link(0)) / pm[0],
                 (link(0) - link(1)) / pm[1],
                 (link(1) - link(2)) / pm[2],
             ];
