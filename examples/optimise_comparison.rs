@@ -1,6 +1,7 @@
 //! The acceptance study of the optimisers (issue 13), on the simulator:
-//! `cargo run --release --example optimise_comparison [-- REPEATS BUDGET INITIAL]`
-//! (defaults 5 seeds, 100 evaluations, 25 initial points; about 25 minutes on 2 cores).
+//! `cargo run --release --example optimise_comparison [-- REPEATS BUDGET INITIAL] [KEY=VALUE …]`
+//! (defaults 5 seeds, 100 evaluations, 25 initial points; `KEY=VALUE` overrides the reference
+//! case as `--set` does, e.g. `simulation.time_step=5e-4 line.elements_per_span=10`).
 //!
 //! For 90, 120 and 150 km/h, minimising σ of the contact force over the paper's five
 //! variables (±20 %): the best of the 32 box corners and the paper's Table 2 point are
@@ -45,21 +46,32 @@ fn sigma_fine(tree: &CaseTree, space: &Space, x: &[f64], speed: f64) -> f64 {
 }
 
 fn main() {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
+    let (sets, numbers): (Vec<String>, Vec<String>) =
+        std::env::args().skip(1).partition(|a| a.contains('='));
+    let args: Vec<usize> = numbers
+        .iter()
         .map(|a| a.parse().expect("REPEATS BUDGET INITIAL as integers"))
         .collect();
     let repeats = args.first().copied().unwrap_or(5);
     let budget = args.get(1).copied().unwrap_or(100);
     let initial = args.get(2).copied().unwrap_or(25);
     let out = Path::new("out/optimise_comparison");
-    let tree = CaseTree::reference();
+    let mut tree = CaseTree::reference();
+    for s in &sets {
+        tree.set_assignment(s).expect("a valid KEY=VALUE override");
+    }
+    let started = std::time::Instant::now();
     let space = Space::builtin("paper5", &tree).expect("paper5");
     let seeds: Vec<u64> = (0..repeats as u64).collect();
     let mut summary = Vec::new();
     println!(
         "σ [N] of the filtered contact force; {repeats} seeds, budget {budget}, initial design \
-         {initial} points (maximin LHS, no corners)"
+         {initial} points (maximin LHS, no corners); case overrides: {}",
+        if sets.is_empty() {
+            "none".to_string()
+        } else {
+            sets.join(", ")
+        }
     );
     for (k, &speed) in published::SPEEDS_KMH.iter().enumerate() {
         let t0 = std::time::Instant::now();
@@ -142,4 +154,5 @@ fn main() {
     }
     rocs::output::write_json(&out.join("summary.json"), &serde_json::json!(summary))
         .expect("write");
+    println!("\n{:.0} s in all", started.elapsed().as_secs_f64());
 }

@@ -8,6 +8,11 @@
 //! * [`Method::CmaEs`] — [`cmaes_from`]: CMA-ES started at the design's best point, with
 //!   `σ₀ = 0.2` of the range and IPOP restarts until the budget is spent.
 //!
+//! Each method ends with the same final local phase ([`Polish`], by default the last 20 % of
+//! the evaluations after the initial design: a bound-respecting pattern search from the best
+//! point), so that the comparison measures the global searches, not which of them happens to
+//! be given a local finish.
+//!
 //! The result ([`Comparison`]) holds every run's evaluations, the convergence curves (best
 //! value against evaluations, mean / median / min / max over seeds) and, per method, the
 //! evaluations each seed needed to come within 1 % of the best value found by any run.
@@ -17,6 +22,7 @@
 use super::design::{initial_design, InitialDesign};
 use super::ego::{Ego, EgoIteration};
 use super::nnga::{NnGa, NnGaIteration};
+use super::polish::{Polish, PolishStep};
 use super::{
     best_evaluated, check_start, evaluate_points, invalid, validate_problem, CmaEs, Evaluated,
     GenerationRecord, Objective, ObjectiveError, OptimiseError, Optimiser,
@@ -58,6 +64,26 @@ pub struct MethodSettings {
     pub nnga: NnGa,
     /// EGO settings.
     pub ego: Ego,
+    /// Final local phase of CMA-ES (NN-GA's and EGO's are in their settings).
+    pub cmaes_polish: Polish,
+}
+
+impl MethodSettings {
+    /// The defaults with the polish phase of every method replaced by `polish`.
+    pub fn with_polish(polish: Polish) -> Self {
+        let d = MethodSettings::default();
+        MethodSettings {
+            nnga: NnGa {
+                polish: polish.clone(),
+                ..d.nnga
+            },
+            ego: Ego {
+                polish: polish.clone(),
+                ..d.ego
+            },
+            cmaes_polish: polish,
+        }
+    }
 }
 
 /// What a method reports besides its evaluations.
@@ -87,6 +113,8 @@ pub struct MethodRun {
     pub history: Vec<Evaluated>,
     /// Method-specific record.
     pub detail: MethodDetail,
+    /// The final polish phase's evaluations (also in `history`).
+    pub polish: Vec<PolishStep>,
 }
 
 /// Records every evaluation made through it, in order.
@@ -165,14 +193,14 @@ pub fn run_method<O: Objective + ?Sized>(
     budget: usize,
     seed: u64,
 ) -> Result<MethodRun, OptimiseError> {
-    let (history, detail) = match method {
+    let (history, detail, polish) = match method {
         Method::NnGa => {
             let r = NnGa {
                 seed,
                 ..settings.nnga.clone()
             }
             .minimise_from(objective, start, budget)?;
-            (r.history, MethodDetail::NnGa(r.iterations))
+            (r.history, MethodDetail::NnGa(r.iterations), r.polish)
         }
         Method::Ego => {
             let r = Ego {
@@ -180,11 +208,18 @@ pub fn run_method<O: Objective + ?Sized>(
                 ..settings.ego.clone()
             }
             .minimise_from(objective, start, budget)?;
-            (r.history, MethodDetail::Ego(r.iterations))
+            (r.history, MethodDetail::Ego(r.iterations), r.polish)
         }
         Method::CmaEs => {
-            let (g, h) = cmaes_from(objective, start, budget, seed)?;
-            (h, MethodDetail::CmaEs(g))
+            let p = &settings.cmaes_polish;
+            p.validate()?;
+            check_start(start, budget, 1)?;
+            let search_budget = budget - p.evaluations(start.len(), budget);
+            let (g, mut h) = cmaes_from(objective, start, search_budget, seed)?;
+            // CMA-ES may stop short of its budget (less than a generation left): the polish
+            // spends the rest.
+            let steps = p.run(objective, &mut h, budget)?;
+            (h, MethodDetail::CmaEs(g), steps)
         }
     };
     let (ib, value) = best_evaluated(&history).expect("checked start");
@@ -195,6 +230,7 @@ pub fn run_method<O: Objective + ?Sized>(
         value,
         history,
         detail,
+        polish,
     })
 }
 

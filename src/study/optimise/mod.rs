@@ -54,6 +54,7 @@ pub mod design;
 pub mod ego;
 pub mod ga;
 pub mod nnga;
+pub mod polish;
 pub mod testfunctions;
 
 pub use cmaes::CmaEs;
@@ -62,6 +63,7 @@ pub use design::{initial_design, InitialDesign};
 pub use ego::{Ego, EgoResult};
 pub use ga::Ga;
 pub use nnga::{NnGa, NnGaCandidate, NnGaIteration, NnGaResult};
+pub use polish::{Polish, PolishStep};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -21,11 +21,18 @@
 //!    search can leave a local basin. A candidate closer than 1e-6 (relative to the range) to a simulated point
 //!    is replaced by a uniformly random point of the trust region.
 //!
-//! The loop spends the whole budget. Every value reported is a simulation; every candidate's
+//! 4. **Polish**: the last `polish.share` of the evaluations after the initial design go to a
+//!    bound-respecting pattern search from the best simulated point ([`Polish`]), which
+//!    reaches an optimum on the bounds of the box that the GA, sampling inside the trust
+//!    region, approaches only slowly.
+//!
+//! The loop spends the whole budget (unless the polish step shrinks below its minimum first).
+//! Every value reported is a simulation; every candidate's
 //! prediction and simulated value is kept ([`NnGaCandidate`]) for a parity plot.
 //! Deterministic for a given seed.
 
 use super::design::{initial_design, InitialDesign};
+use super::polish::{Polish, PolishStep};
 use super::{
     best_evaluated, check_start, evaluate_points, invalid, validate_problem, Evaluated, Ga,
     Objective, ObjectiveError, OptimiseError, Optimiser,
@@ -57,7 +64,9 @@ pub struct NnGa {
     /// Iterations without improvement before the trust region is halved.
     pub failure_tolerance: usize,
     /// Every `global_every`-th iteration the exploration candidate is sought in the whole box
-    /// instead of the trust region (escapes a local basin; 0 = never).
+    /// instead of the trust region (escapes a local basin; 0 = never). Default 2: at 90 km/h
+    /// (issue 13's acceptance problem) the trust region alone kept 3 of 5 seeds in the basin
+    /// of the initial design's best point.
     pub global_every: usize,
     /// GA population on the surrogate.
     pub ga_population: usize,
@@ -65,6 +74,8 @@ pub struct NnGa {
     pub ga_generations: usize,
     /// Seed of the folds, the network initialisation, the GA and the random replacements.
     pub seed: u64,
+    /// Final local phase.
+    pub polish: Polish,
 }
 
 impl Default for NnGa {
@@ -79,10 +90,11 @@ impl Default for NnGa {
             trust_initial: 0.4,
             trust_min: 0.4 / 32.0,
             failure_tolerance: 2,
-            global_every: 0,
+            global_every: 2,
             ga_population: 60,
             ga_generations: 40,
             seed: 0,
+            polish: Polish::default(),
         }
     }
 }
@@ -144,6 +156,8 @@ pub struct NnGaResult {
     pub history: Vec<Evaluated>,
     /// The iterations.
     pub iterations: Vec<NnGaIteration>,
+    /// The polish phase's evaluations (also in `history`).
+    pub polish: Vec<PolishStep>,
 }
 
 /// The surrogate as the GA's objective on the trust region: `mean − κ·spread` (transformed
@@ -199,7 +213,7 @@ impl NnGa {
         if self.failure_tolerance == 0 {
             return Err(invalid("failure_tolerance", 0, ">= 1"));
         }
-        Ok(())
+        self.polish.validate()
     }
 
     /// Successful evaluations needed to train the committee in `d` variables.
@@ -249,7 +263,8 @@ impl NnGa {
         let mut iterations = Vec::new();
         let mut trust = self.trust_initial;
         let mut failures = 0;
-        while history.len() < budget {
+        let search_budget = budget - self.polish.evaluations(start.len(), budget);
+        while history.len() < search_budget {
             let iteration = iterations.len() + 1;
             let (xs, ys): (Vec<Vec<f64>>, Vec<f64>) = history
                 .iter()
@@ -282,7 +297,7 @@ impl NnGa {
                 (InfillRole::Exploit, 0.0),
                 (InfillRole::Explore, self.kappa),
             ];
-            let room = (budget - history.len()).min(roles.len());
+            let room = (search_budget - history.len()).min(roles.len());
             for (k, &(role, kappa)) in roles.iter().take(room).enumerate() {
                 let global = role == InfillRole::Explore
                     && self.global_every > 0
@@ -371,6 +386,7 @@ impl NnGa {
                 evaluations: history.len(),
             });
         }
+        let polish = self.polish.run(objective, &mut history, budget)?;
         let (ib, value) = best_evaluated(&history).expect("checked start");
         Ok(NnGaResult {
             x: history[ib].x.clone(),
@@ -378,6 +394,7 @@ impl NnGa {
             evaluations: history.len(),
             history,
             iterations,
+            polish,
         })
     }
 }
@@ -389,7 +406,9 @@ mod tests {
 
     /// Branin in 2 variables, budget 40 (20 initial), 4 seeds. EGO reaches the minimum to 1 % in
     /// that budget (Jones et al. 1998: 28 evaluations); this committee + trust-region GA does
-    /// not (measured: 0.674, 0.723, 0.410, 0.445 against 0.398), so the test holds what it does
+    /// not (measured with the defaults — global exploration every 2nd iteration, the last 4
+    /// evaluations polished: 0.657, 0.603, 0.412, 0.557 against 0.398; without the global
+    /// exploration and the polish it was 0.674, 0.723, 0.410, 0.445), so the test holds what it does
     /// reach: every run improves on its initial design, the median is within 50 % of the
     /// minimum, and every prediction of the log-learnt surrogate is positive.
     #[test]
