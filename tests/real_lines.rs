@@ -32,7 +32,7 @@ fn relative(a: f64, b: f64) -> f64 {
 
 /// Static vertical displacement at `x` of the rail of `case` under its constant loads.
 fn static_sag(case: &Case, x: f64) -> f64 {
-    let model = RailModel::vertical_from_case(case);
+    let model = RailModel::vertical_from_case(case).unwrap();
     let u = statics::displacement(&model.structure, &model.structure.gravity_load).unwrap();
     model.displacement_at(x, &u)
 }
@@ -98,7 +98,7 @@ fn a_point_mass_at_mid_span_sags_by_the_closed_form_and_vibrates_at_the_exact_fr
     }
     let beta = 2.0 * 0.5 * (lo + hi) / l;
     let exact_hz = beta * beta * (EI / RHO_A).sqrt() / (2.0 * PI);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     let first = modal::rail_modes(&model)
         .unwrap()
         .into_iter()
@@ -144,8 +144,11 @@ fn two_unequal_spans_on_rigid_supports_follow_the_three_moment_equation() {
     // rail's weight: M_B = −q (L₁³ + L₂³) / (8 (L₁ + L₂)), and in span 1
     // w(x) = q (2 L₁ x³ − x⁴ − L₁³ x)/(24 EI) + M_B (x³ − L₁² x)/(6 L₁ EI).
     // The middle spring of 1e15 N/m gives way by R/k < 1e-12 m; tolerance 1e-8.
+    // 16 elements per span put nodes at x = 2, 4, 6 m, where the exact sag is compared (the
+    // Hermite FE solution is exact at the nodes).
     let c = case(&[
         "line.span_lengths=[8.0, 11.5]",
+        "line.elements_per_span=16",
         "line.ends=pinned",
         "rail.beam=euler-bernoulli",
         "supports.model=explicit",
@@ -243,7 +246,7 @@ fn periodic_point_masses_get_nodes_and_their_weight() {
     let xs: Vec<f64> = c.rail.point_masses.iter().map(|p| p.x).collect();
     assert_eq!(xs.len(), 17);
     assert_eq!(xs[16], 197.0);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     for &x in &xs {
         assert_eq!(model.mesh.node_x[model.mesh.nearest_node(x)], x);
     }
@@ -261,7 +264,7 @@ fn periodic_point_masses_get_nodes_and_their_weight() {
 
 /// Support displacements of the static equilibrium under the constant loads.
 fn support_displacements(c: &Case) -> Vec<f64> {
-    let model = RailModel::vertical_from_case(c);
+    let model = RailModel::vertical_from_case(c).unwrap();
     let u = statics::displacement(&model.structure, &model.structure.gravity_load).unwrap();
     model
         .mesh
@@ -471,7 +474,7 @@ fn a_harmonic_irregularity_on_a_rigid_rail_gives_the_chain_frequency_response() 
         "evaluation.first_span=2",
         "evaluation.last_span=49",
     ]);
-    let full = RailModel::vertical_from_case(&c);
+    let full = RailModel::vertical_from_case(&c).unwrap();
     let mut restrained: Vec<(usize, Dof)> =
         (0..full.mesh.n_nodes()).map(|n| (n, Dof::Axial)).collect();
     restrained.extend(full.mesh.support_nodes.iter().map(|&n| (n, Dof::Vertical)));
@@ -599,7 +602,7 @@ fn two_pantographs_at_walking_pace_carry_the_static_two_contact_forces_and_close
     assert_eq!(h.position[0], 10.0);
     assert_eq!(h.trailing[0].position[0], 0.0);
     assert_eq!(*h.position.last().unwrap(), 32.0);
-    let model = RailModel::vertical_from_case(&c);
+    let model = RailModel::vertical_from_case(&c).unwrap();
     let solve = |load: &[f64]| statics::displacement(&model.structure, load).unwrap();
     let wg = solve(&model.structure.gravity_load);
     let influence = |at: f64, from: f64| {
