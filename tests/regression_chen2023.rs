@@ -10,7 +10,9 @@
 //! rocs sweep $P --space paper5 --steps 5 --speed 120 --out sw
 //! # regenerated for issue 13, which changes the optimisers on purpose (initial design without
 //! # box corners shared by all methods, the NN-GA's committee and trust region, EGO added,
-//! # CMA-ES started from the design's best point); the other files are unchanged:
+//! # CMA-ES started from the design's best point), and again for the final polish phase of
+//! # every method, EGO's Matérn-3/2 kernel and NN-GA's global exploration (same issue); the
+//! # other files are unchanged:
 //! rocs optimize $P --speed 120 --budget 70 --out opt
 //! ```
 //!
