@@ -168,7 +168,13 @@ mod tests {
             .skip(1)
             .map(|s| s.x.len())
             .sum();
-        assert_eq!(n, 2 * 10, "every simulated candidate of both seeds");
+        // The polish phase's points have no prediction and are not in the parity plot.
+        let polished = crate::study::optimise::Polish::default().evaluations(10, 20);
+        assert_eq!(
+            n,
+            2 * (10 - polished),
+            "every simulated candidate of both seeds"
+        );
         let dir = std::env::temp_dir().join(format!("rocs_parity_{}", std::process::id()));
         let paths =
             super::super::plot::write_scatter_figure(&parity, &dir.join("parity"), 800, 600)
