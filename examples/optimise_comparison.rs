@@ -1,7 +1,8 @@
 //! The acceptance study of the optimisers (issue 13), on the simulator:
 //! `cargo run --release --example optimise_comparison [-- REPEATS BUDGET INITIAL] [KEY=VALUE …]`
 //! (defaults 5 seeds, 100 evaluations, 25 initial points; `KEY=VALUE` overrides the reference
-//! case as `--set` does, e.g. `simulation.time_step=5e-4 line.elements_per_span=10`).
+//! case as `--set` does, e.g. `simulation.time_step=5e-4 line.elements_per_span=10`; about 5
+//! minutes on 2 cores at the default discretisation).
 //!
 //! For 90, 120 and 150 km/h, minimising σ of the contact force over the paper's five
 //! variables (±20 %): the best of the 32 box corners and the paper's Table 2 point are
