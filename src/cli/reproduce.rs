@@ -14,8 +14,8 @@ sensitivity/, optimize/; then report/index.html (self-contained: figures inline)
 report/index.md. A finished stage is skipped when run again with the same case; the sweep and \
 Sobol stages resume from their journals. A folder holding another case's reproduction is \
 refused before any stage runs. --quick uses small samples (Sobol N = 32, 5 sweep steps, \
-optimisation budget 72): a few minutes on a laptop. The default (N = 1024, 9 steps, budget 160) \
-takes about 25 minutes on 2 cores."
+optimisation budget 72): about 2 minutes on 2 cores. The default (N = 1024, 9 steps, budget 160) \
+takes about 35 minutes on 2 cores (estimated from the study throughput)."
 )]
 pub struct ReproduceArgs {
     #[command(flatten)]
