@@ -13,28 +13,9 @@ const SPACE: &str =
 /// A small Sobol study: 8 × (1 + 2) = 24 runs of a short line.
 fn sensitivity(dir: &Path, out: &str) -> Output {
     std::fs::write(dir.join("space.toml"), SPACE).unwrap();
-    rocs(
-        &[
-            "sensitivity",
-            "--space",
-            "space.toml",
-            "-n",
-            "8",
-            "--resamples",
-            "50",
-            "--speed",
-            "120",
-            "--set",
-            "line.n_spans=8",
-            "--set",
-            "evaluation.first_span=3",
-            "--set",
-            "evaluation.last_span=6",
-            "--out",
-            out,
-        ],
-        dir,
-    )
+    let mut args = util::SMALL_SOBOL.to_vec();
+    args.extend(["--out", out]);
+    rocs(&args, dir)
 }
 
 fn stderr(out: &Output) -> String {

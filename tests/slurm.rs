@@ -28,24 +28,8 @@ const SPACE: &str =
     "[[parameter]]\npath = \"rail.bending_stiffness\"\nname = \"EI\"\nrange_pct = 20\n\n\
 [[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n";
 
-/// A small Sobol study: 8 × (2 + 2) = 32 runs of a short line, milliseconds each.
-const STUDY: [&str; 15] = [
-    "sensitivity",
-    "--space",
-    "space.toml",
-    "-n",
-    "8",
-    "--resamples",
-    "50",
-    "--speed",
-    "120",
-    "--set",
-    "line.n_spans=8",
-    "--set",
-    "evaluation.first_span=3",
-    "--set",
-    "evaluation.last_span=6",
-];
+/// A small Sobol study: 8 × (2 + 2) = 32 runs of a short line.
+const STUDY: [&str; 15] = util::SMALL_SOBOL;
 const JOBS: usize = 32;
 
 fn slurm_args<'a>(options: &[&'a str], out: &'a str) -> Vec<&'a str> {

@@ -12,6 +12,22 @@ import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
+# A three-variable study space shared by the batch and study tests.
+SPACE = """
+[[parameter]]
+path = "rail.bending_stiffness"
+name = "EI"
+range_pct = 20
+[[parameter]]
+path = "pantograph.masses[0]"
+name = "m1"
+range_pct = 20
+[[parameter]]
+path = "pantograph.stiffnesses[0]"
+name = "k1"
+range_pct = 20
+"""
+
 
 @pytest.fixture(scope="session")
 def rocs_bin():

@@ -6,21 +6,7 @@ import json
 import pytest
 
 import rocs
-
-SPACE = """
-[[parameter]]
-path = "rail.bending_stiffness"
-name = "EI"
-range_pct = 20
-[[parameter]]
-path = "pantograph.masses[0]"
-name = "m1"
-range_pct = 20
-[[parameter]]
-path = "pantograph.stiffnesses[0]"
-name = "k1"
-range_pct = 20
-"""
+from conftest import SPACE
 
 
 def read_csv(path):

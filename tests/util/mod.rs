@@ -4,6 +4,26 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// A small Sobol study of a short line (8 spans, window spans 3–6) at 120 km/h: `rocs` arguments
+/// without `--out`, for the space in `space.toml` of the working directory (8 × (D + 2) runs).
+pub const SMALL_SOBOL: [&str; 15] = [
+    "sensitivity",
+    "--space",
+    "space.toml",
+    "-n",
+    "8",
+    "--resamples",
+    "50",
+    "--speed",
+    "120",
+    "--set",
+    "line.n_spans=8",
+    "--set",
+    "evaluation.first_span=3",
+    "--set",
+    "evaluation.last_span=6",
+];
+
 /// A fresh, empty directory under cargo's test scratch space.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
