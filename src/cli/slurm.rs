@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser};
 use rocs::study::batch;
 use rocs::study::plan::{Study, StudySpec};
-use rocs::study::slurm::{self as jobs, array_spec, shell_quote_path, ScriptSpec};
+use rocs::study::slurm::{self as jobs, array_spec, ScriptSpec};
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -200,11 +200,7 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         Some(p) => cwd.join(p),
         None => out.join("rocs-slurm.sh"),
     };
-    let stem = array_path
-        .file_stem()
-        .map_or("rocs-slurm".into(), |s| s.to_string_lossy().into_owned());
-    let merge_path = array_path.with_file_name(format!("{stem}-merge.sh"));
-    let s = ScriptSpec {
+    let written = ScriptSpec {
         kind: kind.into(),
         study_words: without_out(&args.study),
         n_jobs,
@@ -222,52 +218,36 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         max_running: args.max_running,
         sbatch_options: args.sbatch_options.clone(),
     }
-    .scripts()?;
-    rocs::fsio::create_dir_durable(&out.join("slurm-logs"))
-        .with_context(|| format!("cannot create {}", out.join("slurm-logs").display()))?;
-    if !indices.is_empty() {
-        jobs::write_script(&array_path, &s.array)?;
-    }
-    jobs::write_script(&merge_path, &s.merge)?;
-
-    let commands = if indices.is_empty() {
-        format!("  sbatch {}", shell_quote_path(&merge_path))
-    } else {
-        format!(
-            "  jobid=$(sbatch --parsable {} | cut -d';' -f1)\n  sbatch --dependency=afterok:$jobid {}",
-            shell_quote_path(&array_path),
-            shell_quote_path(&merge_path)
-        )
-    };
-    if indices.is_empty() {
-        outln!("wrote {} (the merge job)", merge_path.display());
-    } else {
-        outln!(
+    .write(&array_path)?;
+    let (merge_path, commands) = (&written.merge, &written.submit_commands);
+    match &written.array {
+        None => outln!("wrote {} (the merge job)", merge_path.display()),
+        Some(array_path) => outln!(
             "wrote {} (array {} of {} shards, {n_jobs} runs in all) and {} (the merge job)",
             array_path.display(),
             array_spec(&indices, args.shards),
             args.shards,
             merge_path.display()
-        );
+        ),
     }
     if !args.submit {
         outln!("submit with:\n{commands}");
         return Ok(());
     }
-    if indices.is_empty() {
-        let merge = submit(&[], &merge_path, &commands)?;
+    let Some(array_path) = &written.array else {
+        let merge = submit(&[], merge_path, commands)?;
         outln!("submitted merge job {merge}");
         return Ok(());
-    }
-    let array = submit(&[], &array_path, &commands)?;
+    };
+    let array = submit(&[], array_path, commands)?;
     outln!(
         "submitted array job {array} (tasks {})",
         array_spec(&indices, args.shards)
     );
     let merge = submit(
         &[format!("--dependency=afterok:{array}")],
-        &merge_path,
-        &commands,
+        merge_path,
+        commands,
     )?;
     outln!("submitted merge job {merge} (after array job {array} succeeds)");
     outln!("results in {} once job {merge} has finished", out.display());

@@ -289,6 +289,52 @@ pub fn write_script(path: &Path, text: &str) -> Result<(), StudyError> {
     })
 }
 
+/// The scripts of a [`ScriptSpec`] as written by [`ScriptSpec::write`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WrittenScripts {
+    /// The job array script; `None` when no shard is to run (only the merge is needed).
+    pub array: Option<PathBuf>,
+    /// The merge job script, beside the array script: `<stem>-merge.sh`.
+    pub merge: PathBuf,
+    /// The shell commands that submit them in order (the merge after the array succeeds).
+    pub submit_commands: String,
+}
+
+impl ScriptSpec {
+    /// Writes the array script to `array_path` (unless no shard is to run) and the merge script
+    /// beside it, and creates the `slurm-logs` folder of the study's output directory.
+    pub fn write(&self, array_path: &Path) -> Result<WrittenScripts, StudyError> {
+        let scripts = self.scripts()?;
+        let stem = array_path
+            .file_stem()
+            .map_or("rocs-slurm".into(), |s| s.to_string_lossy().into_owned());
+        let merge = array_path.with_file_name(format!("{stem}-merge.sh"));
+        let logs = self.out.join("slurm-logs");
+        crate::fsio::create_dir_durable(&logs).map_err(|e| StudyError::Io {
+            path: logs.display().to_string(),
+            source: e,
+        })?;
+        let array = (!self.indices.is_empty()).then(|| array_path.to_path_buf());
+        if let Some(a) = &array {
+            write_script(a, &scripts.array)?;
+        }
+        write_script(&merge, &scripts.merge)?;
+        let submit_commands = match &array {
+            None => format!("  sbatch {}", shell_quote_path(&merge)),
+            Some(a) => format!(
+                "  jobid=$(sbatch --parsable {} | cut -d';' -f1)\n  sbatch --dependency=afterok:$jobid {}",
+                shell_quote_path(a),
+                shell_quote_path(&merge)
+            ),
+        };
+        Ok(WrittenScripts {
+            array,
+            merge,
+            submit_commands,
+        })
+    }
+}
+
 /// A shard that needs (re)running, and why.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FailedShard {
