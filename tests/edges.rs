@@ -44,29 +44,32 @@ fn r10_3_second_writer_of_a_study_folder_is_refused() {
     assert!(study.join("indices.csv").is_file());
 }
 
+/// A sweep of 41 × 3 runs into `study/`, long enough to be still running when a second starts.
+const LONG_SWEEP: [&str; 15] = [
+    "sweep",
+    "--space",
+    "space.toml",
+    "--steps",
+    "41",
+    "--speed",
+    "90,120,150",
+    "--out",
+    "study",
+    "--set",
+    "line.n_spans=8",
+    "--set",
+    "evaluation.first_span=3",
+    "--set",
+    "evaluation.last_span=6",
+];
+
 #[test]
 fn r10_3_two_rocs_processes_on_one_folder_one_is_refused() {
     let dir = scratch("edges_lock_two");
     std::fs::write(dir.join("space.toml"), SPACE).unwrap();
     // The first runs a study long enough to be still running when the second starts.
     let first = std::process::Command::new(env!("CARGO_BIN_EXE_rocs"))
-        .args([
-            "sweep",
-            "--space",
-            "space.toml",
-            "--steps",
-            "41",
-            "--speed",
-            "90,120,150",
-            "--out",
-            "study",
-            "--set",
-            "line.n_spans=8",
-            "--set",
-            "evaluation.first_span=3",
-            "--set",
-            "evaluation.last_span=6",
-        ])
+        .args(LONG_SWEEP)
         .current_dir(&dir)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
@@ -81,27 +84,7 @@ fn r10_3_two_rocs_processes_on_one_folder_one_is_refused() {
         );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let second = rocs(
-        &[
-            "sweep",
-            "--space",
-            "space.toml",
-            "--steps",
-            "41",
-            "--speed",
-            "90,120,150",
-            "--out",
-            "study",
-            "--set",
-            "line.n_spans=8",
-            "--set",
-            "evaluation.first_span=3",
-            "--set",
-            "evaluation.last_span=6",
-            "--resume",
-        ],
-        &dir,
-    );
+    let second = rocs(&[&LONG_SWEEP[..], &["--resume"]].concat(), &dir);
     let first = first.wait_with_output().unwrap();
     assert!(first.status.success(), "{}", stderr(&first));
     let msg = stderr(&second);
