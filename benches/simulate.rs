@@ -183,3 +183,35 @@ fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
             .summary
     });
 }
+
+/// The rail's step for the known loads (predictor, band product, full solve), per run-step:
+/// one system alone against four in lock-step (`NewmarkLanes`), on the reference rail.
+#[divan::bench(args = [1, 4])]
+fn rail_step_per_run(bencher: divan::Bencher, lanes: usize) {
+    use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
+    let rail = rocs::assembly::RailModel::vertical_from_case(&Case::reference()).unwrap();
+    let s = &rail.structure;
+    let n = s.mass.size();
+    let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+    let mut one = NewmarkSystem::at_rest(s, settings, vec![1e-3; n]).unwrap();
+    let mut four = NewmarkLanes::new([&one, &one, &one, &one]).unwrap();
+    let load: Vec<wide::f64x4> = s
+        .gravity_load
+        .iter()
+        .map(|&g| wide::f64x4::splat(g))
+        .collect();
+    let (mut x, mut xs) = (vec![0.0; n], vec![wide::f64x4::ZERO; n]);
+    bencher
+        .counter(divan::counter::ItemsCount::new(lanes))
+        .bench_local(|| match lanes {
+            1 => {
+                one.predict_into(&s.gravity_load, &mut x);
+                one.solve_in_place(&mut x);
+                one.advance(&x);
+            }
+            _ => {
+                four.predict_and_solve(&load, &mut xs);
+                four.advance(&xs);
+            }
+        });
+}

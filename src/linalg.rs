@@ -13,6 +13,7 @@
 //! dense eigenproblems of the modal view ([`generalized_eigen`]) and as the reference in tests.
 
 use thiserror::Error;
+use wide::f64x4;
 
 /// Failures of the band factorisation.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -482,6 +483,149 @@ impl BandLdlt {
                 }
                 w[0] = s;
             }
+        }
+    }
+}
+
+/// Runs advanced together by [`LaneBand`] (one 256-bit vector of `f64`).
+pub const LANES: usize = 4;
+
+/// [`LANES`] band systems of the same size and half-bandwidth 3 (the planar beam's) stored
+/// interleaved, value `[i][lane]`, for a [`BandPairOperator`] product and a [`BandLdlt`] solve
+/// of all of them at once: the independent runs of a study advance in lock-step.
+///
+/// Why: one solve is a chain of dependent operations (each row waits for the one before), so a
+/// single run leaves most of the processor idle; the chains of several runs side by side take
+/// about the time of one, and the product's multiply-adds of several runs fill a vector
+/// register each. Each lane performs exactly the operations, in the same order, of its own
+/// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
+/// those of a run alone. The arithmetic is written with `wide::f64x4` (plain IEEE vector
+/// operations, no fused multiply-add) because the compiler, left to vectorise `[f64; 4]` loops
+/// itself, shuffled values across rows and was no faster than one run at a time.
+#[derive(Debug, Clone)]
+pub struct LaneBand {
+    size: usize,
+    // products[14 i + 2 d + m] = matrix m (A: 0, B: 1) at (i, i + d − 3), per lane: one row's
+    // band is contiguous, so the product streams through memory.
+    products: Vec<f64x4>,
+    // lower[3 i + d], upper[3 i + d], inv_diag[i]: as in BandLdlt, per lane.
+    lower: Vec<f64x4>,
+    upper: Vec<f64x4>,
+    inv_diag: Vec<f64x4>,
+}
+
+impl LaneBand {
+    /// Interleaves [`LANES`] (product, factors) pairs; `None` unless all have the same size
+    /// (> 6) and half-bandwidth 3.
+    pub fn new(systems: [(&BandPairOperator, &BandLdlt); LANES]) -> Option<Self> {
+        let n = systems[0].1.size;
+        if n <= 6
+            || systems
+                .iter()
+                .any(|(p, f)| p.size != n || f.size != n || p.bandwidth != 3 || f.bandwidth != 3)
+        {
+            return None;
+        }
+        let interleave = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<f64x4> {
+            (0..len)
+                .map(|k| f64x4::from(std::array::from_fn::<f64, LANES, _>(|lane| get(lane, k))))
+                .collect()
+        };
+        Some(Self {
+            size: n,
+            products: interleave(
+                &|l, k| systems[l].0.diagonals[(k % 14) * n + k / 14],
+                14 * n,
+            ),
+            lower: interleave(&|l, k| systems[l].1.lower[k], 3 * n),
+            upper: interleave(&|l, k| systems[l].1.upper[k], 3 * n),
+            inv_diag: interleave(&|l, k| systems[l].1.inv_diag[k], n),
+        })
+    }
+
+    /// Number of unknowns of each system.
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// `y ← A x + B z` in every lane; allocates nothing.
+    #[inline(always)]
+    pub fn mul_into(&self, x: &[f64x4], z: &[f64x4], y: &mut [f64x4]) {
+        let n = self.size;
+        assert!(x.len() == n && z.len() == n && y.len() == n);
+        // Rows whose band leaves the matrix skip the missing diagonals, as BandPairOperator's
+        // edge rows do.
+        for i in (0..3).chain(n - 3..n) {
+            let mut acc = f64x4::ZERO;
+            for d in 3usize.saturating_sub(i)..7.min(n + 3 - i) {
+                let (a, b) = (
+                    self.products[14 * i + 2 * d],
+                    self.products[14 * i + 2 * d + 1],
+                );
+                acc += a * x[i + d - 3] + b * z[i + d - 3];
+            }
+            y[i] = acc;
+        }
+        let inner = y[3..n - 3]
+            .iter_mut()
+            .zip(self.products[42..14 * (n - 3)].chunks_exact(14))
+            .zip(x.windows(7).zip(z.windows(7)));
+        for ((out, band), (xs, zs)) in inner {
+            let band: &[f64x4; 14] = band.try_into().expect("a row's band");
+            let xs: &[f64x4; 7] = xs.try_into().expect("7 rows");
+            let zs: &[f64x4; 7] = zs.try_into().expect("7 rows");
+            let mut acc = f64x4::ZERO;
+            for d in 0..7 {
+                acc += band[2 * d] * xs[d] + band[2 * d + 1] * zs[d];
+            }
+            *out = acc;
+        }
+    }
+
+    /// Solves `A x = rhs` in place in every lane; allocates nothing.
+    #[inline(always)]
+    pub fn solve_in_place(&self, v: &mut [f64x4]) {
+        let n = self.size;
+        assert_eq!(v.len(), n);
+        // Forward: the first 3 rows with the general loop, then the solved values of the 3
+        // rows before ride along in registers.
+        for i in 0..3 {
+            let mut s = v[i];
+            for k in 0..i {
+                s -= self.lower[i * 3 + 3 - (i - k)] * v[k];
+            }
+            v[i] = s;
+        }
+        let (mut w0, mut w1, mut w2) = (v[0], v[1], v[2]);
+        for (i, x) in v.iter_mut().enumerate().skip(3) {
+            let l: &[f64x4; 3] = self.lower[i * 3..i * 3 + 3].try_into().expect("row of L");
+            let mut s = *x;
+            s -= l[0] * w0;
+            s -= l[1] * w1;
+            s -= l[2] * w2;
+            *x = s;
+            (w0, w1, w2) = (w1, w2, s);
+        }
+        for (x, d) in v.iter_mut().zip(&self.inv_diag) {
+            *x *= *d;
+        }
+        // Backward, the same way from the end.
+        for i in (n - 3..n).rev() {
+            let mut s = v[i];
+            for d in (0..3).rev().filter(|d| i + 1 + d < n) {
+                s -= self.upper[i * 3 + d] * v[i + 1 + d];
+            }
+            v[i] = s;
+        }
+        let (mut w0, mut w1, mut w2) = (v[n - 3], v[n - 2], v[n - 1]);
+        for (i, x) in v.iter_mut().enumerate().take(n - 3).rev() {
+            let u: &[f64x4; 3] = self.upper[i * 3..i * 3 + 3].try_into().expect("row of Lᵀ");
+            let mut s = *x;
+            s -= u[2] * w2;
+            s -= u[1] * w1;
+            s -= u[0] * w0;
+            *x = s;
+            (w0, w1, w2) = (s, w0, w1);
         }
     }
 }

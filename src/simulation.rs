@@ -197,6 +197,52 @@ pub fn run(case: &Case, speed_kmh: f64) -> Result<Run, SimulationError> {
     run_with(case, &Interaction::new(case)?, speed_kmh)
 }
 
+/// Runs in lock-step together (see [`Interaction::run_lockstep`]).
+pub const LOCKSTEP_LANES: usize = crate::linalg::LANES;
+
+/// Simulates each `(case, speed_kmh)` of `runs`, several at a time in lock-step
+/// ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group): the results are those of
+/// [`run`] for each, bit for bit, in the order of `runs`, and cost less (about half per run on
+/// the reference case, measured by `cargo bench --bench simulate -- study_runs_per_core`).
+/// Single-threaded, like [`run`]; a study parallelises over groups.
+pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
+    // Everything that can fail before the time loop, per run.
+    let prepared: Vec<Result<(Interaction, NewmarkSettings), SimulationError>> = runs
+        .iter()
+        .map(|(case, v)| Ok((Interaction::new(case)?, newmark_settings(case, *v)?)))
+        .collect();
+    let mut histories: Vec<Option<Result<History, SolveError>>> =
+        runs.iter().map(|_| None).collect();
+    let ready: Vec<usize> = (0..runs.len()).filter(|&k| prepared[k].is_ok()).collect();
+    for group in ready.chunks(LOCKSTEP_LANES) {
+        let request = |k: usize| {
+            let (interaction, settings) = prepared[k].as_ref().expect("ready");
+            let (case, v) = &runs[k];
+            (interaction, v / 3.6, *settings, case.evaluation_window())
+        };
+        if group.len() == 1 {
+            let (i, v, s, w) = request(group[0]);
+            histories[group[0]] = Some(i.run(v, s, w));
+            continue;
+        }
+        // A short group fills its spare lanes with its first run (their results are dropped).
+        let lanes = std::array::from_fn(|l| request(group[l.min(group.len() - 1)]));
+        for (&k, h) in group.iter().zip(Interaction::run_lockstep(lanes)) {
+            histories[k] = Some(h);
+        }
+    }
+    prepared
+        .into_iter()
+        .zip(histories)
+        .zip(runs)
+        .map(|((p, h), (case, v))| {
+            let (interaction, settings) = p?;
+            let history = h.expect("every ready run ran")?;
+            finish(case, &interaction, history, settings, *v)
+        })
+        .collect()
+}
+
 /// Simulates `case` at every speed of `speeds_kmh`, reusing one assembly, the speeds in
 /// parallel (each run single-threaded, so the results do not depend on the thread count). The
 /// runs come back in the order of `speeds_kmh`.

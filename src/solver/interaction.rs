@@ -25,11 +25,13 @@
 //! each pantograph's start point: the gap uses `w_c + r(x) − r(x_start)` in place of `w_c`.
 
 use super::contact::PenaltyContact;
-use super::newmark::{NewmarkSettings, NewmarkSystem};
+use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
 use super::{statics, SolveError};
 use crate::assembly::{gather, pantograph_structure, scatter, RailModel, Structure};
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
+use crate::linalg::LANES;
 use crate::mesh::Dof;
+use wide::f64x4;
 
 /// Most pantographs of one train.
 pub const MAX_PANTOGRAPHS: usize = 5;
@@ -347,26 +349,123 @@ impl Interaction {
         settings: NewmarkSettings,
         uplift_window: (f64, f64),
     ) -> Result<History, SolveError> {
+        let mut rail =
+            NewmarkSystem::at_rest(&self.rail.structure, settings, self.standstill.clone())?;
+        let mut train = Train::new(self, speed, settings, uplift_window)?;
+        let gravity = &self.rail.structure.gravity_load;
+        let mut rail_free = vec![0.0; self.standstill.len()];
+        for step in 1..=train.n_steps {
+            rail.predict_into(gravity, &mut rail_free);
+            rail.solve_in_place(&mut rail_free);
+            train.step(step, &rail, &mut rail_free, (1, 0))?;
+            rail.advance(&rail_free);
+        }
+        Ok(train.finish())
+    }
+
+    /// Runs `LANES` trains, each on its own interaction with its own speed, Newmark settings
+    /// and uplift window, in lock-step (see [`NewmarkLanes`]); returns what
+    /// [`Interaction::run`] returns for each, bit for bit. The rails must have the same number
+    /// of unknowns and half-bandwidth 3; otherwise (or with `LANES = 1`) the trains run one
+    /// after the other. The lanes may differ in everything else (matrices, pantographs, speed,
+    /// time step, length of the run): a lane that has finished or failed rides along idle
+    /// until the longest run ends.
+    pub fn run_lockstep(
+        runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); LANES],
+    ) -> [Result<History, SolveError>; LANES] {
+        let one_by_one = || runs.map(|(i, v, s, w)| i.run(v, s, w));
+        let rails: Result<Vec<NewmarkSystem<'_>>, SolveError> = runs
+            .iter()
+            .map(|(i, _, s, _)| NewmarkSystem::at_rest(&i.rail.structure, *s, i.standstill.clone()))
+            .collect();
+        let trains: Result<Vec<Train<'_>>, SolveError> = runs
+            .iter()
+            .map(|&(i, v, s, w)| Train::new(i, v, s, w))
+            .collect();
+        let (Ok(rails), Ok(mut trains)) = (rails, trains) else {
+            return one_by_one();
+        };
+        let Some(mut lanes) = NewmarkLanes::new(std::array::from_fn(|l| &rails[l])) else {
+            return one_by_one();
+        };
+        let n = lanes.size();
+        let gravity: Vec<f64x4> = (0..n)
+            .map(|i| f64x4::from(runs.map(|r| r.0.rail.structure.gravity_load[i])))
+            .collect();
+        let mut rail_free = vec![f64x4::ZERO; n];
+        let mut outcome: [Option<Result<(), SolveError>>; LANES] = std::array::from_fn(|_| None);
+        let longest = trains.iter().map(|t| t.n_steps).max().unwrap_or(0);
+        for step in 1..=longest {
+            lanes.predict_and_solve(&gravity, &mut rail_free);
+            let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut rail_free);
+            for (lane, (train, done)) in trains.iter_mut().zip(&mut outcome).enumerate() {
+                if done.is_none() {
+                    if let Err(e) = train.step(step, &rails[lane], flat, (LANES, lane)) {
+                        *done = Some(Err(e));
+                    } else if step == train.n_steps {
+                        *done = Some(Ok(()));
+                    }
+                }
+            }
+            lanes.advance(&rail_free);
+        }
+        let mut trains = trains.into_iter();
+        outcome.map(|o| {
+            let train = trains.next().expect("one train per lane");
+            match o {
+                Some(Err(e)) => Err(e),
+                _ => Ok(train.finish()),
+            }
+        })
+    }
+}
+
+/// The time-loop state of one train on its rail, everything but the rail's own Newmark system:
+/// the pantographs, the records and the blow-up and uplift checks. [`Interaction::run`] drives
+/// one with its rail; [`Interaction::run_lockstep`] drives several, their rails side by side.
+struct Train<'a> {
+    interaction: &'a Interaction,
+    speed: f64,
+    dt: f64,
+    length: f64,
+    n_steps: usize,
+    blow_up_limit: f64,
+    units: Vec<Unit<'a>>,
+    uplift_window: (f64, f64),
+    uplift_eqs: Vec<(usize, f64)>,
+    max_uplift: f64,
+    history: History,
+    at: [([Option<usize>; 4], [f64; 4]); MAX_PANTOGRAPHS],
+    positions: [f64; MAX_PANTOGRAPHS],
+    forces: [f64; MAX_PANTOGRAPHS],
+}
+
+impl<'a> Train<'a> {
+    /// The train at its start, `t = 0` recorded.
+    fn new(
+        interaction: &'a Interaction,
+        speed: f64,
+        settings: NewmarkSettings,
+        uplift_window: (f64, f64),
+    ) -> Result<Self, SolveError> {
+        let this = interaction;
         let dt = settings.time_step();
-        let length = *self.rail.mesh.node_x.last().expect("a mesh has nodes");
-        let lead = &self.collectors[0];
+        let length = *this.rail.mesh.node_x.last().expect("a mesh has nodes");
+        let lead = &this.collectors[0];
         let n_steps = ((length - lead.start) / (speed * dt) + 1e-9).floor() as usize;
-        let blow_up_limit = self
+        let blow_up_limit = this
             .rail
             .mesh
             .elements
             .iter()
             .map(|e| e.length)
             .sum::<f64>()
-            / self.rail.mesh.support_nodes.len().max(2).saturating_sub(1) as f64;
-
-        let n = self.standstill.len();
-        let np = self.collectors.len();
-        let mut rail =
-            NewmarkSystem::at_rest(&self.rail.structure, settings, self.standstill.clone())?;
+            / this.rail.mesh.support_nodes.len().max(2).saturating_sub(1) as f64;
+        let n = this.standstill.len();
+        let np = this.collectors.len();
         // Per pantograph: its Newmark system, its response to a unit downward contact force
         // (constant: K̂ₚ is), its constant load (the pre-load on the panhead) and buffers.
-        let mut units = self
+        let units = this
             .collectors
             .iter()
             .map(|c| {
@@ -388,17 +487,17 @@ impl Interaction {
             })
             .collect::<Result<Vec<_>, SolveError>>()?;
 
-        let uplift_eqs: Vec<(usize, f64)> = self
+        let uplift_eqs: Vec<(usize, f64)> = this
             .rail
             .mesh
             .support_nodes
             .iter()
             .filter(|&&node| {
-                let x = self.rail.mesh.node_x[node];
+                let x = this.rail.mesh.node_x[node];
                 x >= uplift_window.0 && x < uplift_window.1
             })
-            .filter_map(|&node| self.rail.dofs.equation(node, Dof::Vertical))
-            .map(|e| (e, self.standstill[e]))
+            .filter_map(|&node| this.rail.dofs.equation(node, Dof::Vertical))
+            .map(|e| (e, this.standstill[e]))
             .collect();
 
         let mut history = History {
@@ -423,133 +522,191 @@ impl Interaction {
         })) {
             series.reserve_exact(n_steps + 1);
         }
-        let record = |h: &mut History, k: usize, x: f64, f: f64, w: f64, z1: f64| {
-            let w0 = self.collectors[k].contact.reference_displacement;
-            if k == 0 {
-                h.position.push(x);
-                h.contact_force.push(f);
-                h.rail_displacement.push(w);
-                h.panhead_displacement.push(z1 + w0);
+        history.time.push(0.0);
+        for (k, c) in this.collectors.iter().enumerate() {
+            let w0 = c.contact.reference_displacement;
+            record(
+                this,
+                &mut history,
+                k,
+                c.start,
+                c.contact.static_force,
+                w0,
+                0.0,
+            );
+        }
+        Ok(Self {
+            interaction,
+            speed,
+            dt,
+            length,
+            n_steps,
+            blow_up_limit,
+            units,
+            uplift_window,
+            uplift_eqs,
+            max_uplift: f64::NEG_INFINITY,
+            history,
+            at: [([None; 4], [0.0; 4]); MAX_PANTOGRAPHS],
+            positions: [0.0; MAX_PANTOGRAPHS],
+            forces: [0.0; MAX_PANTOGRAPHS],
+        })
+    }
+
+    /// Step `step` (`t = step Δt`): `rail_free` holds the rail's solution for the known loads
+    /// `K̂⁻¹ r̂` (value `i` at `rail_free[i · stride + lane]`, `(stride, lane)` = `lanes`); adds
+    /// the contact forces' response to it, advances the pantographs, checks and records.
+    fn step(
+        &mut self,
+        step: usize,
+        rail: &NewmarkSystem<'_>,
+        rail_free: &mut [f64],
+        lanes: (usize, usize),
+    ) -> Result<(), SolveError> {
+        let this = self.interaction;
+        let (stride, lane) = lanes;
+        let at_row = |i: usize| i * stride + lane;
+        let np = this.collectors.len();
+        let (at, positions, forces, units) = (
+            &mut self.at,
+            &mut self.positions,
+            &mut self.forces,
+            &mut self.units,
+        );
+        let t = step as f64 * self.dt;
+        for (k, (c, u)) in this.collectors.iter().zip(units.iter_mut()).enumerate() {
+            let x = (c.start + self.speed * t).min(self.length);
+            positions[k] = x;
+            at[k] = this.rail.interpolation(x);
+            let (eqs, weights) = &at[k];
+            u.rail_unit[u.unit_support.clone()].fill(0.0);
+            scatter(eqs, weights, 1.0, &mut u.rail_unit);
+            let loaded = eqs.iter().flatten();
+            let (lo, hi) = (
+                *loaded.clone().min().expect("a free DOF"),
+                *loaded.max().expect("a free DOF"),
+            );
+            u.unit_support = rail.solve_local_in_place(&mut u.rail_unit, lo..hi + 1);
+            u.pan.predict_into(&u.pan_load, &mut u.pan_free);
+            u.pan.solve_in_place(&mut u.pan_free);
+        }
+        // The contact surface under each pantograph: rail + irregularity (referenced to
+        // its start point).
+        let rough = !this.irregularity.is_none();
+        let surface = |k: usize, rail_free: &[f64]| {
+            let (eqs, weights) = &at[k];
+            let w = gather_lane(eqs, weights, rail_free, lanes);
+            if rough {
+                w + this.irregularity.height(positions[k]) - this.collectors[k].surface_reference
             } else {
-                let t = &mut h.trailing[k - 1];
-                t.position.push(x);
-                t.contact_force.push(f);
-                t.rail_displacement.push(w);
-                t.panhead_displacement.push(z1 + w0);
+                w
             }
         };
-        history.time.push(0.0);
-        for (k, c) in self.collectors.iter().enumerate() {
-            let w0 = c.contact.reference_displacement;
-            record(&mut history, k, c.start, c.contact.static_force, w0, 0.0);
-        }
-        let mut max_uplift = f64::NEG_INFINITY;
-        let rough = !self.irregularity.is_none();
-
-        let mut rail_free = vec![0.0; n];
-        let mut at = [([None; 4], [0.0; 4]); MAX_PANTOGRAPHS];
-        let mut positions = [0.0; MAX_PANTOGRAPHS];
-        let mut forces = [0.0; MAX_PANTOGRAPHS];
-        for step in 1..=n_steps {
-            let t = step as f64 * dt;
-            rail.predict_into(&self.rail.structure.gravity_load, &mut rail_free);
-            rail.solve_in_place(&mut rail_free);
-            for (k, (c, u)) in self.collectors.iter().zip(&mut units).enumerate() {
-                let x = (c.start + speed * t).min(length);
-                positions[k] = x;
-                at[k] = self.rail.interpolation(x);
-                let (eqs, weights) = &at[k];
-                u.rail_unit[u.unit_support.clone()].fill(0.0);
-                scatter(eqs, weights, 1.0, &mut u.rail_unit);
-                let loaded = eqs.iter().flatten();
-                let (lo, hi) = (
-                    *loaded.clone().min().expect("a free DOF"),
-                    *loaded.max().expect("a free DOF"),
-                );
-                u.unit_support = rail.solve_local_in_place(&mut u.rail_unit, lo..hi + 1);
-                u.pan.predict_into(&u.pan_load, &mut u.pan_free);
-                u.pan.solve_in_place(&mut u.pan_free);
-            }
-            // The contact surface under each pantograph: rail + irregularity (referenced to
-            // its start point).
-            let surface = |k: usize| {
-                let (eqs, weights) = &at[k];
-                let w = gather(eqs, weights, &rail_free);
-                if rough {
-                    w + self.irregularity.height(positions[k])
-                        - self.collectors[k].surface_reference
-                } else {
-                    w
-                }
-            };
-            let coupled = (0..np)
-                .any(|k| (0..np).any(|l| l != k && overlaps(&units[l].unit_support, &at[k].0)));
-            if !coupled {
-                for k in 0..np {
-                    let (eqs, weights) = &at[k];
-                    let u = &units[k];
-                    forces[k] = self.collectors[k].contact.solve_condensed(
-                        u.pan_free[0],
-                        surface(k),
-                        u.pan_unit[0],
-                        gather(eqs, weights, &u.rail_unit),
-                    );
-                }
-            } else {
-                let mut trial = [0.0; MAX_PANTOGRAPHS];
-                let mut a = [[0.0; MAX_PANTOGRAPHS]; MAX_PANTOGRAPHS];
-                for k in 0..np {
-                    let c = &self.collectors[k].contact;
-                    trial[k] = c.static_force
-                        + c.stiffness
-                            * (units[k].pan_free[0] - (surface(k) - c.reference_displacement));
-                    for l in 0..np {
-                        let (eqs, weights) = &at[k];
-                        a[k][l] = c.stiffness * gather(eqs, weights, &units[l].rail_unit);
-                    }
-                    a[k][k] += 1.0 + c.stiffness * units[k].pan_unit[0];
-                }
-                complementarity(&a, &trial, np, &mut forces);
-            }
-            for (u, &f) in units.iter().zip(&forces) {
-                for i in u.unit_support.clone() {
-                    rail_free[i] += f * u.rail_unit[i];
-                }
-            }
-            history.time.push(t);
+        let coupled =
+            (0..np).any(|k| (0..np).any(|l| l != k && overlaps(&units[l].unit_support, &at[k].0)));
+        if !coupled {
             for k in 0..np {
-                let f = forces[k];
-                let u = &mut units[k];
-                for (z, s) in u.pan_free.iter_mut().zip(&u.pan_unit) {
-                    *z -= f * s;
-                }
                 let (eqs, weights) = &at[k];
-                let w = gather(eqs, weights, &rail_free);
-                let z1 = u.pan_free[0];
-                if !(f.is_finite() && w.abs() <= blow_up_limit && z1.abs() <= blow_up_limit) {
-                    return Err(SolveError::Diverged {
-                        time_s: t,
-                        position_m: positions[k],
-                        what: format!(
-                            "contact force {f:e} N, rail displacement {w:e} m, panhead displacement {z1:e} m \
-                             (limit: |displacement| <= span length {blow_up_limit} m)"
-                        ),
-                    });
-                }
-                u.pan.advance(&u.pan_free);
-                record(&mut history, k, positions[k], f, w, z1);
+                let u = &units[k];
+                forces[k] = this.collectors[k].contact.solve_condensed(
+                    u.pan_free[0],
+                    surface(k, rail_free),
+                    u.pan_unit[0],
+                    gather(eqs, weights, &u.rail_unit),
+                );
             }
-            rail.advance(&rail_free);
-            let x = positions[0];
-            if x >= uplift_window.0 && x < uplift_window.1 {
-                for &(e, w_init) in &uplift_eqs {
-                    max_uplift = max_uplift.max(rail_free[e] - w_init);
+        } else {
+            let mut trial = [0.0; MAX_PANTOGRAPHS];
+            let mut a = [[0.0; MAX_PANTOGRAPHS]; MAX_PANTOGRAPHS];
+            for k in 0..np {
+                let c = &this.collectors[k].contact;
+                trial[k] = c.static_force
+                    + c.stiffness
+                        * (units[k].pan_free[0]
+                            - (surface(k, rail_free) - c.reference_displacement));
+                for l in 0..np {
+                    let (eqs, weights) = &at[k];
+                    a[k][l] = c.stiffness * gather(eqs, weights, &units[l].rail_unit);
                 }
+                a[k][k] += 1.0 + c.stiffness * units[k].pan_unit[0];
+            }
+            complementarity(&a, &trial, np, forces);
+        }
+        for (u, &f) in units.iter().zip(forces.iter()) {
+            for i in u.unit_support.clone() {
+                rail_free[at_row(i)] += f * u.rail_unit[i];
             }
         }
-        history.max_support_uplift = max_uplift.is_finite().then_some(max_uplift);
-        Ok(history)
+        self.history.time.push(t);
+        for k in 0..np {
+            let f = forces[k];
+            let u = &mut units[k];
+            for (z, s) in u.pan_free.iter_mut().zip(&u.pan_unit) {
+                *z -= f * s;
+            }
+            let (eqs, weights) = &at[k];
+            let w = gather_lane(eqs, weights, rail_free, lanes);
+            let z1 = u.pan_free[0];
+            let limit = self.blow_up_limit;
+            if !(f.is_finite() && w.abs() <= limit && z1.abs() <= limit) {
+                return Err(SolveError::Diverged {
+                    time_s: t,
+                    position_m: positions[k],
+                    what: format!(
+                        "contact force {f:e} N, rail displacement {w:e} m, panhead displacement {z1:e} m \
+                         (limit: |displacement| <= span length {limit} m)"
+                    ),
+                });
+            }
+            u.pan.advance(&u.pan_free);
+            record(this, &mut self.history, k, positions[k], f, w, z1);
+        }
+        let x = positions[0];
+        if x >= self.uplift_window.0 && x < self.uplift_window.1 {
+            for &(e, w_init) in &self.uplift_eqs {
+                self.max_uplift = self.max_uplift.max(rail_free[at_row(e)] - w_init);
+            }
+        }
+        Ok(())
     }
+
+    /// The histories, once the run has ended.
+    fn finish(mut self) -> History {
+        let m = self.max_uplift;
+        self.history.max_support_uplift = m.is_finite().then_some(m);
+        self.history
+    }
+}
+
+/// Appends one sample of pantograph `k` to the history.
+fn record(this: &Interaction, h: &mut History, k: usize, x: f64, f: f64, w: f64, z1: f64) {
+    let w0 = this.collectors[k].contact.reference_displacement;
+    if k == 0 {
+        h.position.push(x);
+        h.contact_force.push(f);
+        h.rail_displacement.push(w);
+        h.panhead_displacement.push(z1 + w0);
+    } else {
+        let t = &mut h.trailing[k - 1];
+        t.position.push(x);
+        t.contact_force.push(f);
+        t.rail_displacement.push(w);
+        t.panhead_displacement.push(z1 + w0);
+    }
+}
+
+/// [`gather`] from one lane of interleaved values: value `i` at `u[i · stride + lane]`.
+fn gather_lane(
+    equations: &[Option<usize>; 4],
+    weights: &[f64; 4],
+    u: &[f64],
+    (stride, lane): (usize, usize),
+) -> f64 {
+    equations
+        .iter()
+        .zip(weights)
+        .filter_map(|(e, w)| e.map(|i| w * u[i * stride + lane]))
+        .sum()
 }
 
 /// Time-loop state of one pantograph.
@@ -658,3 +815,77 @@ const GAUSS_6: [(f64, f64); 6] = [
     (0.661_209_386_466_264_5, 0.360_761_573_048_138_6),
     (0.932_469_514_203_152, 0.171_324_492_379_170_35),
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::Case;
+
+    fn short_line() -> Case {
+        let mut case = Case::reference();
+        case.line.n_spans = 8;
+        case
+    }
+
+    fn bits(h: &History) -> Vec<u64> {
+        let mut all: Vec<&Vec<f64>> = vec![
+            &h.time,
+            &h.position,
+            &h.contact_force,
+            &h.rail_displacement,
+            &h.panhead_displacement,
+        ];
+        for t in &h.trailing {
+            all.extend([
+                &t.position,
+                &t.contact_force,
+                &t.rail_displacement,
+                &t.panhead_displacement,
+            ]);
+        }
+        let uplift = h.max_support_uplift.map(f64::to_bits);
+        all.iter()
+            .flat_map(|v| v.iter().map(|x| x.to_bits()))
+            .chain(uplift)
+            .collect()
+    }
+
+    /// Lock-step is an optimisation: every lane must give, bit for bit, the run alone, with
+    /// lanes that differ in rail, pantographs, speed, time step and length, and one that blows up.
+    #[test]
+    fn lockstep_runs_equal_runs_alone_bit_for_bit() {
+        let base = short_line();
+        let mut stiffer = base.clone();
+        stiffer.rail.bending_stiffness *= 1.3;
+        stiffer.pantograph.masses[0] *= 1.2;
+        let mut two = base.clone();
+        let mut trailing = base.pantograph.clone();
+        trailing.distance = 20.0;
+        two.trailing.push(trailing);
+        let cases = [base.clone(), stiffer, two, base];
+        let interactions: Vec<Interaction> =
+            cases.iter().map(|c| Interaction::new(c).unwrap()).collect();
+        let window = cases[0].evaluation_window();
+        let avg = NewmarkSettings::average_acceleration;
+        // The last lane: a conditionally stable Newmark with too large a step blows up.
+        let unstable = NewmarkSettings::new(2e-3, 0.5, 0.05).unwrap();
+        let runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); 4] = [
+            (&interactions[0], 120.0 / 3.6, avg(5e-4).unwrap(), window),
+            (&interactions[1], 90.0 / 3.6, avg(5e-4).unwrap(), window),
+            (&interactions[2], 150.0 / 3.6, avg(4e-4).unwrap(), window),
+            (&interactions[3], 100.0 / 3.6, unstable, window),
+        ];
+        let together = Interaction::run_lockstep(runs);
+        for ((i, v, s, w), got) in runs.into_iter().zip(together) {
+            match (i.run(v, s, w), got) {
+                (Ok(alone), Ok(got)) => assert_eq!(bits(&alone), bits(&got)),
+                (Err(alone), Err(got)) => assert_eq!(alone, got),
+                (alone, got) => panic!("alone {:?}, lock-step {:?}", alone.err(), got.err()),
+            }
+        }
+        assert!(
+            Interaction::run_lockstep(runs)[3].is_err(),
+            "the last lane blows up"
+        );
+    }
+}

@@ -15,7 +15,8 @@
 
 use super::SolveError;
 use crate::assembly::Structure;
-use crate::linalg::{BandLdlt, BandPairOperator};
+use crate::linalg::{BandLdlt, BandPairOperator, LaneBand, LANES};
+use wide::f64x4;
 
 /// Validated Newmark parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,5 +213,131 @@ impl<'s> NewmarkSystem<'s> {
     /// Strain energy `½ uᵀ K u` \[J\].
     pub fn strain_energy(&self) -> f64 {
         0.5 * self.structure.stiffness.quadratic_form(&self.displacement)
+    }
+}
+
+/// [`LANES`] Newmark systems of the same size advanced in lock-step, their vectors interleaved
+/// (`[dof][lane]`, see [`LaneBand`]): each lane does exactly what its own [`NewmarkSystem`]'s
+/// [`predict_into`](NewmarkSystem::predict_into), [`solve_in_place`](NewmarkSystem::solve_in_place)
+/// and [`advance`](NewmarkSystem::advance) do, in the same order, so its results are bit for bit
+/// those of the system run alone; the lanes may have different matrices and time steps.
+#[derive(Debug, Clone)]
+pub struct NewmarkLanes {
+    band: LaneBand,
+    coefficients: [f64x4; 6],
+    time_step: f64x4,
+    gamma: f64x4,
+    displacement: Vec<f64x4>,
+    velocity: Vec<f64x4>,
+    acceleration: Vec<f64x4>,
+    mass_part: Vec<f64x4>,
+    damping_part: Vec<f64x4>,
+}
+
+impl NewmarkLanes {
+    /// The systems side by side, in their current state; `None` unless they have the same size
+    /// (> 6) and half-bandwidth 3.
+    pub fn new(systems: [&NewmarkSystem<'_>; LANES]) -> Option<Self> {
+        let band = LaneBand::new(systems.map(|s| (&s.inertia_and_damping, &s.effective)))?;
+        let lanes = |f: fn(&NewmarkSystem<'_>, usize) -> f64| -> Vec<f64x4> {
+            (0..band.size())
+                .map(|i| f64x4::from(systems.map(|s| f(s, i))))
+                .collect()
+        };
+        Some(Self {
+            coefficients: std::array::from_fn(|c| f64x4::from(systems.map(|s| s.coefficients[c]))),
+            time_step: f64x4::from(systems.map(|s| s.settings.time_step)),
+            gamma: f64x4::from(systems.map(|s| s.settings.gamma)),
+            displacement: lanes(|s, i| s.displacement[i]),
+            velocity: lanes(|s, i| s.velocity[i]),
+            acceleration: lanes(|s, i| s.acceleration[i]),
+            mass_part: lanes(|s, i| s.mass_part[i]),
+            damping_part: lanes(|s, i| s.damping_part[i]),
+            band,
+        })
+    }
+
+    /// Number of unknowns of each system.
+    pub fn size(&self) -> usize {
+        self.band.size()
+    }
+
+    /// [`NewmarkSystem::predict_into`] then [`NewmarkSystem::solve_in_place`] in every lane:
+    /// `rhs` holds `K̂⁻¹ r̂` of each lane.
+    pub fn predict_and_solve(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above).
+            return unsafe { self.predict_and_solve_avx(load, rhs) };
+        }
+        self.predict_and_solve_portable(load, rhs);
+    }
+
+    /// The same code compiled for 256-bit vectors. Only the width changes: no fused
+    /// multiply-add is enabled (and Rust never contracts `a * b + c` on its own), so the
+    /// results are bit for bit those of the portable build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn predict_and_solve_avx(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
+        self.predict_and_solve_portable(load, rhs);
+    }
+
+    #[inline(always)]
+    fn predict_and_solve_portable(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
+        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
+        let state = self
+            .displacement
+            .iter()
+            .zip(&self.velocity)
+            .zip(&self.acceleration);
+        for ((mp, dp), ((&u, &v), &a)) in self
+            .mass_part
+            .iter_mut()
+            .zip(self.damping_part.iter_mut())
+            .zip(state)
+        {
+            *mp = a0 * u + a2 * v + a3 * a;
+            *dp = a1 * u + a4 * v + a5 * a;
+        }
+        self.band.mul_into(&self.mass_part, &self.damping_part, rhs);
+        for (r, &f) in rhs.iter_mut().zip(load) {
+            *r += f;
+        }
+        self.band.solve_in_place(rhs);
+    }
+
+    /// [`NewmarkSystem::advance`] in every lane.
+    pub fn advance(&mut self, new_displacement: &[f64x4]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above).
+            return unsafe { self.advance_avx(new_displacement) };
+        }
+        self.advance_portable(new_displacement);
+    }
+
+    /// See [`NewmarkLanes::predict_and_solve_avx`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn advance_avx(&mut self, new_displacement: &[f64x4]) {
+        self.advance_portable(new_displacement);
+    }
+
+    #[inline(always)]
+    fn advance_portable(&mut self, new_displacement: &[f64x4]) {
+        let [a0, _, a2, a3, _, _] = self.coefficients;
+        let (dt, gamma) = (self.time_step, self.gamma);
+        let one = f64x4::splat(1.0);
+        let state = self
+            .displacement
+            .iter_mut()
+            .zip(self.velocity.iter_mut())
+            .zip(self.acceleration.iter_mut());
+        for (((u, v), a), &u1) in state.zip(new_displacement) {
+            let a1 = a0 * (u1 - *u) - a2 * *v - a3 * *a;
+            *v += dt * ((one - gamma) * *a + gamma * a1);
+            *a = a1;
+            *u = u1;
+        }
     }
 }

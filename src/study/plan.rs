@@ -250,10 +250,31 @@ impl Study {
             .map_err(|e| e.to_string())
     }
 
-    /// Runs the jobs `jobs` (a group that the engine hands out together), one by one: the
-    /// place where a batched kernel would take a group of same-structure runs.
+    /// Runs the jobs `jobs` (a group that the engine hands out together) in lock-step
+    /// ([`simulation::run_many`]): the same results as [`Study::evaluate`] for each, bit for bit.
     pub fn evaluate_many(&self, jobs: &[usize]) -> Vec<Result<SpeedSummary, String>> {
-        jobs.iter().map(|&job| self.evaluate(job)).collect()
+        let n_speeds = self.speeds().len();
+        let cases: Vec<Result<(crate::case::Case, f64), String>> = jobs
+            .iter()
+            .map(|&job| {
+                let (sample, speed) = (job / n_speeds, self.speeds()[job % n_speeds]);
+                let case = self.space().case(&self.tree, &self.values(sample));
+                case.map(|c| (c, speed)).map_err(|e| e.to_string())
+            })
+            .collect();
+        let valid: Vec<(crate::case::Case, f64)> = cases
+            .iter()
+            .filter_map(|c| c.as_ref().ok().cloned())
+            .collect();
+        let mut runs = simulation::run_many(&valid).into_iter();
+        cases
+            .into_iter()
+            .map(|c| {
+                c?;
+                let run = runs.next().expect("one run per valid case");
+                run.map(|r| r.summary).map_err(|e| e.to_string())
+            })
+            .collect()
     }
 }
 
