@@ -47,9 +47,9 @@ fn paper_time_loop_120_kmh(bencher: divan::Bencher) {
 }
 
 /// Study throughput on one core: the first 24 jobs of the paper's 13-parameter Sobol study
-/// (8 samples at 90, 120 and 150 km/h), as `rocs sensitivity` runs them (in the engine's job
-/// groups, `grouped = true`) or one by one; divan reports runs per second (items/s) on one
-/// thread.
+/// (8 samples at 90, 120 and 150 km/h), as `rocs sensitivity` runs them (`grouped = true`: in
+/// the engine's groups of one speed, 4 runs advanced in lock-step) or one by one; divan reports
+/// runs per second (items/s) on one thread.
 #[divan::bench(sample_count = 3, sample_size = 1, args = [false, true])]
 fn study_runs_per_core(bencher: divan::Bencher, grouped: bool) {
     use rocs::study::plan::{Quantity, SensitivitySpec, Study, StudySpec};
@@ -71,13 +71,15 @@ fn study_runs_per_core(bencher: divan::Bencher, grouped: bool) {
     bencher
         .counter(divan::counter::ItemsCount::new(jobs))
         .bench(|| {
-            let all: Vec<usize> = (0..jobs).collect();
+            // As the study engine hands them out: groups of one speed (run in lock-step).
+            let mut by_speed: Vec<usize> = (0..jobs).collect();
+            by_speed.sort_by_key(|&j| (j % 3, j));
             match grouped {
-                true => (all.chunks(rocs::study::batch::JOB_GROUP))
+                true => (by_speed.chunks(rocs::study::batch::JOB_GROUP))
                     .flat_map(|g| study.evaluate_many(g))
                     .map(|r| r.unwrap().statistics.std)
                     .sum::<f64>(),
-                false => (all.iter())
+                false => (by_speed.iter())
                     .map(|&j| study.evaluate(j).unwrap().statistics.std)
                     .sum(),
             }

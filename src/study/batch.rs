@@ -437,6 +437,10 @@ pub struct BatchOptions {
     pub resume: bool,
     /// Run only this slice.
     pub shard: Option<Shard>,
+    /// Jobs are handed out in groups of the same `job mod classes` (for a study: the same
+    /// speed, so that the runs of a lock-step group last equally long); 0 or 1: in job order.
+    /// Only the order of work changes, never a result.
+    pub classes: usize,
 }
 
 /// Runs the jobs `0..jobs` of the study `spec` (those of `options.shard`), skipping those
@@ -505,9 +509,12 @@ where
     for r in &done {
         finished[r.job] = true;
     }
-    let pending: Vec<usize> = (0..jobs)
+    let mut pending: Vec<usize> = (0..jobs)
         .filter(|&j| options.shard.is_none_or(|s| s.contains(j)) && !finished[j])
         .collect();
+    if options.classes > 1 {
+        pending.sort_by_key(|&j| (j % options.classes, j));
+    }
     let total = done.len() + pending.len();
     progress(done.len(), total);
 
@@ -691,6 +698,7 @@ mod tests {
     /// A study of `jobs` fake jobs (job 3 fails) in `dir`.
     fn study(dir: &Path, jobs: usize, resume: bool) -> Result<Vec<JobRecord>, StudyError> {
         let options = BatchOptions {
+            classes: 0,
             resume,
             shard: None,
         };

@@ -146,6 +146,7 @@ pub fn execute(
             BatchOptions {
                 resume: options.resume,
                 shard: options.shard,
+                classes: study.speeds().len(),
             },
             |jobs| {
                 let t = std::time::Instant::now();
