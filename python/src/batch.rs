@@ -41,6 +41,24 @@ where
     T: Send,
     F: Fn(usize) -> T + Sync,
 {
+    run_parallel_groups(py, n, 1, threads, progress, |jobs| jobs.map(&job).collect())
+}
+
+/// [`run_parallel`] with the jobs handed out `group` at a time: `jobs(range)` returns one
+/// result per job of `range` (so that a group can run in lock-step,
+/// [`simulation::run_many`]); progress still counts jobs.
+pub fn run_parallel_groups<T, F>(
+    py: Python<'_>,
+    n: usize,
+    group: usize,
+    threads: Option<usize>,
+    progress: Option<&Bound<'_, PyAny>>,
+    jobs: F,
+) -> PyResult<Vec<T>>
+where
+    T: Send,
+    F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync,
+{
     if threads == Some(0) {
         return Err(PyValueError::new_err(
             "threads = 0: must be at least 1 (or None for all cores)",
@@ -57,15 +75,16 @@ where
     let done_rx = Mutex::new(done_rx);
     std::thread::scope(|scope| {
         let worker = scope.spawn({
-            let (pool, cancel, done, job) = (&pool, &cancel, &done, &job);
+            let (pool, cancel, done, jobs) = (&pool, &cancel, &done, &jobs);
             move || {
-                let out: Vec<Option<T>> = pool.install(|| {
-                    (0..n)
+                let out: Vec<Option<Vec<T>>> = pool.install(|| {
+                    (0..n.div_ceil(group))
                         .into_par_iter()
-                        .map(|i| {
+                        .map(|g| {
+                            let range = g * group..((g + 1) * group).min(n);
                             (!cancel.load(Ordering::Relaxed)).then(|| {
-                                let r = job(i);
-                                done.fetch_add(1, Ordering::Relaxed);
+                                let r = jobs(range.clone());
+                                done.fetch_add(range.len(), Ordering::Relaxed);
                                 r
                             })
                         })
@@ -106,7 +125,7 @@ where
             .map_err(|_| PanicException::new_err("a rocs worker thread panicked"))?;
         Ok(out
             .into_iter()
-            .map(|r| r.expect("no job is skipped without a cancel"))
+            .flat_map(|r| r.expect("no job is skipped without a cancel"))
             .collect())
     })
 }
@@ -214,11 +233,22 @@ fn run_jobs(
     {
         return Err(errors::CaseError::new_err(format!("row {row}: {err}")));
     }
-    let results = run_parallel(py, jobs.len(), threads, progress, |i| {
-        let case = jobs.case(i).map_err(|e| e.to_string())?;
-        simulation::run(&case, speed_kmh)
-            .map(|r| r.summary)
-            .map_err(|e| format!("simulation at {speed_kmh} km/h failed: {e}"))
+    let lanes = simulation::LOCKSTEP_LANES;
+    let results = run_parallel_groups(py, jobs.len(), lanes, threads, progress, |rows| {
+        let cases: Result<Vec<(Case, f64)>, CaseError> = rows
+            .clone()
+            .map(|i| Ok((jobs.case(i)?, speed_kmh)))
+            .collect();
+        match cases {
+            Err(e) => rows.map(|_| Err(e.to_string())).collect(),
+            Ok(cases) => simulation::run_many(&cases)
+                .into_iter()
+                .map(|r| {
+                    r.map(|r| r.summary)
+                        .map_err(|e| format!("simulation at {speed_kmh} km/h failed: {e}"))
+                })
+                .collect(),
+        }
     })?;
     let failed: Vec<(usize, String)> = results
         .iter()

@@ -3,7 +3,7 @@
 //! journal), and build the library's typed results from the records; a campaign runs
 //! `rocs::study::campaign::run`. Tables are those results' rows, with the CLI's columns.
 
-use crate::batch::{base_tree, run_parallel};
+use crate::batch::{base_tree, run_parallel, run_parallel_groups};
 use crate::case::PyCase;
 use crate::convert;
 use crate::errors;
@@ -163,8 +163,10 @@ fn run_study(
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<JobRecord>> {
-    let results = run_parallel(py, study.n_jobs(), threads, progress, |job| {
-        study.evaluate(job)
+    // Groups of consecutive jobs, run in lock-step (`Study::evaluate_many`).
+    let lanes = rocs::simulation::LOCKSTEP_LANES;
+    let results = run_parallel_groups(py, study.n_jobs(), lanes, threads, progress, |jobs| {
+        study.evaluate_many(&jobs.collect::<Vec<_>>())
     })?;
     Ok(results
         .into_iter()

@@ -11,6 +11,9 @@
 //!
 //! The cost per step is one full band solve of the rail, one local solve, and one fused
 //! band product `M p + C q` for the predictor; the pantograph's ≤ 4 DOFs are negligible.
+//! A study runs 4 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
+//! product, solve and corrector are one interleaved pass, each lane bit for bit its run alone,
+//! while steps 1–3 of each train (a `Train`) are the same code as a single run's.
 //!
 //! With several pantographs, steps 1–2 are done for each one (a local solve `s_k` and a
 //! pantograph predictor per pantograph, the rail predictor once), and step 3 becomes a small
@@ -363,11 +366,10 @@ impl Interaction {
         Ok(train.finish())
     }
 
-    /// Runs `LANES` trains, each on its own interaction with its own speed, Newmark settings
+    /// Runs [`LANES`] trains, each on its own interaction with its own speed, Newmark settings
     /// and uplift window, in lock-step (see [`NewmarkLanes`]); returns what
     /// [`Interaction::run`] returns for each, bit for bit. The rails must have the same number
-    /// of unknowns and half-bandwidth 3; otherwise (or with `LANES = 1`) the trains run one
-    /// after the other. The lanes may differ in everything else (matrices, pantographs, speed,
+    /// of unknowns and half-bandwidth 3; otherwise the trains run one after the other. The lanes may differ in everything else (matrices, pantographs, speed,
     /// time step, length of the run): a lane that has finished or failed rides along idle
     /// until the longest run ends.
     pub fn run_lockstep(
