@@ -499,9 +499,9 @@ pub const LANES: usize = 4;
 /// about the time of one, and the product's multiply-adds of several runs fill a vector
 /// register each. Each lane performs exactly the operations, in the same order, of its own
 /// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
-/// those of a run alone. The arithmetic is written with `wide::f64x4` (plain IEEE vector
-/// operations, no fused multiply-add) because the compiler, left to vectorise `[f64; 4]` loops
-/// itself, shuffled values across rows and was no faster than one run at a time.
+/// those of a run alone. The kernels are generic over the arithmetic (`LaneOps`: AVX or
+/// portable), because the compiler, left to vectorise `[f64; 4]` loops itself, shuffled values
+/// across rows and was no faster than one run at a time.
 #[derive(Debug, Clone)]
 pub struct LaneBand {
     size: usize,
@@ -548,85 +548,169 @@ impl LaneBand {
         self.size
     }
 
-    /// `y ← A x + B z` in every lane; allocates nothing.
+    /// `y ← A x + B z` in every lane, with the arithmetic `o`; allocates nothing.
     #[inline(always)]
-    pub fn mul_into(&self, x: &[f64x4], z: &[f64x4], y: &mut [f64x4]) {
+    pub(crate) fn mul_into<O: LaneOps>(&self, o: O, x: &[O::V], z: &[O::V], y: &mut [O::V]) {
         let n = self.size;
         assert!(x.len() == n && z.len() == n && y.len() == n);
+        let products: &[O::V] = bytemuck::cast_slice(&self.products);
         // Rows whose band leaves the matrix skip the missing diagonals, as BandPairOperator's
         // edge rows do.
         for i in (0..3).chain(n - 3..n) {
-            let mut acc = f64x4::ZERO;
+            let mut acc = o.zero();
             for d in 3usize.saturating_sub(i)..7.min(n + 3 - i) {
-                let (a, b) = (
-                    self.products[14 * i + 2 * d],
-                    self.products[14 * i + 2 * d + 1],
-                );
-                acc += a * x[i + d - 3] + b * z[i + d - 3];
+                let (a, b) = (products[14 * i + 2 * d], products[14 * i + 2 * d + 1]);
+                acc = o.add(acc, o.add(o.mul(a, x[i + d - 3]), o.mul(b, z[i + d - 3])));
             }
             y[i] = acc;
         }
         let inner = y[3..n - 3]
             .iter_mut()
-            .zip(self.products[42..14 * (n - 3)].chunks_exact(14))
+            .zip(products[42..14 * (n - 3)].chunks_exact(14))
             .zip(x.windows(7).zip(z.windows(7)));
         for ((out, band), (xs, zs)) in inner {
-            let band: &[f64x4; 14] = band.try_into().expect("a row's band");
-            let xs: &[f64x4; 7] = xs.try_into().expect("7 rows");
-            let zs: &[f64x4; 7] = zs.try_into().expect("7 rows");
-            let mut acc = f64x4::ZERO;
+            let band: &[O::V; 14] = band.try_into().expect("a row's band");
+            let xs: &[O::V; 7] = xs.try_into().expect("7 rows");
+            let zs: &[O::V; 7] = zs.try_into().expect("7 rows");
+            let mut acc = o.zero();
             for d in 0..7 {
-                acc += band[2 * d] * xs[d] + band[2 * d + 1] * zs[d];
+                acc = o.add(
+                    acc,
+                    o.add(o.mul(band[2 * d], xs[d]), o.mul(band[2 * d + 1], zs[d])),
+                );
             }
             *out = acc;
         }
     }
 
-    /// Solves `A x = rhs` in place in every lane; allocates nothing.
+    /// Solves `A x = rhs` in place in every lane, with the arithmetic `o`; allocates nothing.
     #[inline(always)]
-    pub fn solve_in_place(&self, v: &mut [f64x4]) {
+    pub(crate) fn solve_in_place<O: LaneOps>(&self, o: O, v: &mut [O::V]) {
         let n = self.size;
         assert_eq!(v.len(), n);
+        let lower: &[O::V] = bytemuck::cast_slice(&self.lower);
+        let upper: &[O::V] = bytemuck::cast_slice(&self.upper);
+        let inv_diag: &[O::V] = bytemuck::cast_slice(&self.inv_diag);
         // Forward: the first 3 rows with the general loop, then the solved values of the 3
         // rows before ride along in registers.
         for i in 0..3 {
             let mut s = v[i];
             for k in 0..i {
-                s -= self.lower[i * 3 + 3 - (i - k)] * v[k];
+                s = o.sub(s, o.mul(lower[i * 3 + 3 - (i - k)], v[k]));
             }
             v[i] = s;
         }
         let (mut w0, mut w1, mut w2) = (v[0], v[1], v[2]);
         for (i, x) in v.iter_mut().enumerate().skip(3) {
-            let l: &[f64x4; 3] = self.lower[i * 3..i * 3 + 3].try_into().expect("row of L");
+            let l: &[O::V; 3] = lower[i * 3..i * 3 + 3].try_into().expect("row of L");
             let mut s = *x;
-            s -= l[0] * w0;
-            s -= l[1] * w1;
-            s -= l[2] * w2;
+            s = o.sub(s, o.mul(l[0], w0));
+            s = o.sub(s, o.mul(l[1], w1));
+            s = o.sub(s, o.mul(l[2], w2));
             *x = s;
             (w0, w1, w2) = (w1, w2, s);
         }
-        for (x, d) in v.iter_mut().zip(&self.inv_diag) {
-            *x *= *d;
+        for (x, &d) in v.iter_mut().zip(inv_diag) {
+            *x = o.mul(*x, d);
         }
         // Backward, the same way from the end.
         for i in (n - 3..n).rev() {
             let mut s = v[i];
             for d in (0..3).rev().filter(|d| i + 1 + d < n) {
-                s -= self.upper[i * 3 + d] * v[i + 1 + d];
+                s = o.sub(s, o.mul(upper[i * 3 + d], v[i + 1 + d]));
             }
             v[i] = s;
         }
         let (mut w0, mut w1, mut w2) = (v[n - 3], v[n - 2], v[n - 1]);
         for (i, x) in v.iter_mut().enumerate().take(n - 3).rev() {
-            let u: &[f64x4; 3] = self.upper[i * 3..i * 3 + 3].try_into().expect("row of Lᵀ");
+            let u: &[O::V; 3] = upper[i * 3..i * 3 + 3].try_into().expect("row of Lᵀ");
             let mut s = *x;
-            s -= u[2] * w2;
-            s -= u[1] * w1;
-            s -= u[0] * w0;
+            s = o.sub(s, o.mul(u[2], w2));
+            s = o.sub(s, o.mul(u[1], w1));
+            s = o.sub(s, o.mul(u[0], w0));
             *x = s;
             (w0, w1, w2) = (s, w0, w1);
         }
+    }
+}
+
+/// The arithmetic of a lock-step group: [`LANES`] `f64` at a time, each operation one IEEE
+/// operation per lane (no fused multiply-add), so every implementation gives the same bits.
+/// The kernels are generic over it and `#[inline(always)]`, so that they are compiled inside a
+/// function built for the instruction set of the implementation (see
+/// [`crate::solver::newmark::NewmarkLanes`]).
+pub(crate) trait LaneOps: Copy {
+    /// Four lanes in a register.
+    type V: Copy + bytemuck::Pod;
+    /// All lanes zero.
+    fn zero(self) -> Self::V;
+    /// `a + b`.
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a − b`.
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a · b`.
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+}
+
+/// Portable arithmetic (`wide::f64x4`: two 128-bit halves on the x86-64 baseline).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Portable;
+
+impl LaneOps for Portable {
+    type V = f64x4;
+    #[inline(always)]
+    fn zero(self) -> f64x4 {
+        f64x4::ZERO
+    }
+    #[inline(always)]
+    fn add(self, a: f64x4, b: f64x4) -> f64x4 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: f64x4, b: f64x4) -> f64x4 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: f64x4, b: f64x4) -> f64x4 {
+        a * b
+    }
+}
+
+/// 256-bit AVX arithmetic. Why intrinsics: `wide::f64x4` is compiled for the portable baseline
+/// and stays two 128-bit halves even inside AVX code (measured: no ymm instruction), and the
+/// compiler's own vectorisation of `[f64; 4]` loops shuffled values across rows. An `Avx` can
+/// only be obtained from [`Avx::detect`], i.e. on a processor that has AVX.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx {
+    /// `Some` when the processor has AVX.
+    pub(crate) fn detect() -> Option<Self> {
+        std::arch::is_x86_feature_detected!("avx").then_some(Avx(()))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl LaneOps for Avx {
+    type V = std::arch::x86_64::__m256d;
+    // SAFETY (all four): an `Avx` exists only when the processor has AVX (`Avx::detect`).
+    #[inline(always)]
+    fn zero(self) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_setzero_pd() }
+    }
+    #[inline(always)]
+    fn add(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_add_pd(a, b) }
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_sub_pd(a, b) }
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm256_mul_pd(a, b) }
     }
 }
 

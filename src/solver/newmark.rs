@@ -15,7 +15,9 @@
 
 use super::SolveError;
 use crate::assembly::Structure;
-use crate::linalg::{BandLdlt, BandPairOperator, LaneBand, LANES};
+#[cfg(target_arch = "x86_64")]
+use crate::linalg::Avx;
+use crate::linalg::{BandLdlt, BandPairOperator, LaneBand, LaneOps, Portable, LANES};
 use wide::f64x4;
 
 /// Validated Newmark parameters.
@@ -266,78 +268,136 @@ impl NewmarkLanes {
     /// `rhs` holds `K̂⁻¹ r̂` of each lane.
     pub fn predict_and_solve(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above).
-            return unsafe { self.predict_and_solve_avx(load, rhs) };
+        if let Some(avx) = Avx::detect() {
+            // SAFETY: the processor has AVX (`detect`).
+            return unsafe { self.predict_and_solve_avx(avx, load, rhs) };
         }
-        self.predict_and_solve_portable(load, rhs);
+        self.predict_and_solve_with(Portable, load, rhs);
     }
 
-    /// The same code compiled for 256-bit vectors. Only the width changes: no fused
-    /// multiply-add is enabled (and Rust never contracts `a * b + c` on its own), so the
-    /// results are bit for bit those of the portable build.
+    /// [`NewmarkLanes::predict_and_solve`] compiled for AVX, with its 256-bit arithmetic.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn predict_and_solve_avx(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
-        self.predict_and_solve_portable(load, rhs);
+    fn predict_and_solve_avx(&mut self, avx: Avx, load: &[f64x4], rhs: &mut [f64x4]) {
+        self.predict_and_solve_with(avx, load, rhs);
     }
 
     #[inline(always)]
-    fn predict_and_solve_portable(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
-        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
-        let state = self
-            .displacement
-            .iter()
-            .zip(&self.velocity)
-            .zip(&self.acceleration);
-        for ((mp, dp), ((&u, &v), &a)) in self
-            .mass_part
-            .iter_mut()
-            .zip(self.damping_part.iter_mut())
-            .zip(state)
+    fn predict_and_solve_with<O: LaneOps>(&mut self, o: O, load: &[f64x4], rhs: &mut [f64x4]) {
+        let c: &[O::V] = bytemuck::cast_slice(&self.coefficients);
+        let (a0, a1, a2, a3, a4, a5) = (c[0], c[1], c[2], c[3], c[4], c[5]);
+        let u: &[O::V] = bytemuck::cast_slice(&self.displacement);
+        let v: &[O::V] = bytemuck::cast_slice(&self.velocity);
+        let a: &[O::V] = bytemuck::cast_slice(&self.acceleration);
+        let mass_part: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.mass_part);
+        let damping_part: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.damping_part);
+        let state = u.iter().zip(v).zip(a);
+        for ((mp, dp), ((&u, &v), &a)) in
+            mass_part.iter_mut().zip(damping_part.iter_mut()).zip(state)
         {
-            *mp = a0 * u + a2 * v + a3 * a;
-            *dp = a1 * u + a4 * v + a5 * a;
+            *mp = o.add(o.add(o.mul(a0, u), o.mul(a2, v)), o.mul(a3, a));
+            *dp = o.add(o.add(o.mul(a1, u), o.mul(a4, v)), o.mul(a5, a));
         }
-        self.band.mul_into(&self.mass_part, &self.damping_part, rhs);
+        let rhs: &mut [O::V] = bytemuck::cast_slice_mut(rhs);
+        let load: &[O::V] = bytemuck::cast_slice(load);
+        self.band.mul_into(o, mass_part, damping_part, rhs);
         for (r, &f) in rhs.iter_mut().zip(load) {
-            *r += f;
+            *r = o.add(*r, f);
         }
-        self.band.solve_in_place(rhs);
+        self.band.solve_in_place(o, rhs);
     }
 
     /// [`NewmarkSystem::advance`] in every lane.
     pub fn advance(&mut self, new_displacement: &[f64x4]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above).
-            return unsafe { self.advance_avx(new_displacement) };
+        if let Some(avx) = Avx::detect() {
+            // SAFETY: the processor has AVX (`detect`).
+            return unsafe { self.advance_avx(avx, new_displacement) };
         }
-        self.advance_portable(new_displacement);
+        self.advance_with(Portable, new_displacement);
     }
 
-    /// See [`NewmarkLanes::predict_and_solve_avx`].
+    /// [`NewmarkLanes::advance`] compiled for AVX.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn advance_avx(&mut self, new_displacement: &[f64x4]) {
-        self.advance_portable(new_displacement);
+    fn advance_avx(&mut self, avx: Avx, new_displacement: &[f64x4]) {
+        self.advance_with(avx, new_displacement);
     }
 
     #[inline(always)]
-    fn advance_portable(&mut self, new_displacement: &[f64x4]) {
-        let [a0, _, a2, a3, _, _] = self.coefficients;
-        let (dt, gamma) = (self.time_step, self.gamma);
-        let one = f64x4::splat(1.0);
-        let state = self
-            .displacement
-            .iter_mut()
-            .zip(self.velocity.iter_mut())
-            .zip(self.acceleration.iter_mut());
-        for (((u, v), a), &u1) in state.zip(new_displacement) {
-            let a1 = a0 * (u1 - *u) - a2 * *v - a3 * *a;
-            *v += dt * ((one - gamma) * *a + gamma * a1);
-            *a = a1;
+    fn advance_with<O: LaneOps>(&mut self, o: O, new_displacement: &[f64x4]) {
+        let c: &[O::V] = bytemuck::cast_slice(&self.coefficients);
+        let (a0, a2, a3) = (c[0], c[2], c[3]);
+        let dt: O::V = bytemuck::cast(self.time_step);
+        let gamma: O::V = bytemuck::cast(self.gamma);
+        let one_minus_gamma = o.sub(bytemuck::cast(f64x4::splat(1.0)), gamma);
+        let u: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.displacement);
+        let v: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.velocity);
+        let a: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.acceleration);
+        let new: &[O::V] = bytemuck::cast_slice(new_displacement);
+        let state = u.iter_mut().zip(v.iter_mut()).zip(a.iter_mut());
+        for (((u, v), a), &u1) in state.zip(new) {
+            // As in NewmarkSystem::advance: a₁ = a₀(u₁ − u) − a₂v − a₃a, v += Δt((1 − γ)a + γa₁).
+            let acc = o.sub(
+                o.sub(o.mul(a0, o.sub(u1, *u)), o.mul(a2, *v)),
+                o.mul(a3, *a),
+            );
+            *v = o.add(
+                *v,
+                o.mul(dt, o.add(o.mul(one_minus_gamma, *a), o.mul(gamma, acc))),
+            );
+            *a = acc;
             *u = u1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::RailModel;
+    use crate::case::Case;
+
+    /// The portable and the AVX arithmetic of the lock-step kernel give the same bits (the
+    /// machine running the tests takes only one of them in the runs themselves).
+    #[test]
+    fn portable_and_wide_lock_step_kernels_agree_bit_for_bit() {
+        let mut cases = [Case::reference(), Case::reference()];
+        cases[1].rail.bending_stiffness *= 1.2;
+        let rails: Vec<RailModel> = cases
+            .iter()
+            .map(|c| RailModel::vertical_from_case(c).unwrap())
+            .collect();
+        let settings = [5e-4, 4e-4].map(|dt| NewmarkSettings::average_acceleration(dt).unwrap());
+        let systems: Vec<NewmarkSystem<'_>> = (0..LANES)
+            .map(|l| {
+                let s = &rails[l % 2].structure;
+                let n = s.mass.size();
+                let u0 = (0..n)
+                    .map(|i| 1e-3 * ((i * (l + 3)) as f64).sin())
+                    .collect();
+                NewmarkSystem::at_rest(s, settings[l % 2], u0).unwrap()
+            })
+            .collect();
+        let mut portable = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
+        let mut wide = portable.clone();
+        let n = portable.size();
+        let load: Vec<f64x4> = (0..n)
+            .map(|i| f64x4::from([1.0, -2.0, 0.5, 3.0].map(|x| x * (i as f64).cos())))
+            .collect();
+        let (mut a, mut b) = (vec![f64x4::ZERO; n], vec![f64x4::ZERO; n]);
+        for _ in 0..10 {
+            portable.predict_and_solve_with(Portable, &load, &mut a);
+            wide.predict_and_solve(&load, &mut b);
+            let (pa, pb): (&[u64], &[u64]) = (bytemuck::cast_slice(&a), bytemuck::cast_slice(&b));
+            assert_eq!(pa, pb);
+            portable.advance_with(Portable, &a);
+            wide.advance(&b);
+        }
+        let (pa, pb): (&[u64], &[u64]) = (
+            bytemuck::cast_slice(&portable.velocity),
+            bytemuck::cast_slice(&wide.velocity),
+        );
+        assert_eq!(pa, pb);
     }
 }
