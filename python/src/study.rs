@@ -163,14 +163,19 @@ fn run_study(
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<JobRecord>> {
-    // Groups of consecutive jobs, run in lock-step (`Study::evaluate_many`).
+    // Groups of one speed, run in lock-step (`Study::evaluate_many`), as the CLI's engine
+    // hands them out: `order[k]` is the k-th job run.
+    let n_speeds = study.speeds().len();
+    let mut order: Vec<usize> = (0..study.n_jobs()).collect();
+    order.sort_by_key(|&j| (j % n_speeds, j));
     let lanes = rocs::simulation::LOCKSTEP_LANES;
-    let results = run_parallel_groups(py, study.n_jobs(), lanes, threads, progress, |jobs| {
-        study.evaluate_many(&jobs.collect::<Vec<_>>())
+    let results = run_parallel_groups(py, order.len(), lanes, threads, progress, |range| {
+        study.evaluate_many(&order[range])
     })?;
-    Ok(results
+    let mut by_job: Vec<_> = order.into_iter().zip(results).collect();
+    by_job.sort_by_key(|(job, _)| *job);
+    Ok(by_job
         .into_iter()
-        .enumerate()
         .map(|(job, r)| match r {
             Ok(summary) => JobRecord {
                 job,
