@@ -239,15 +239,8 @@ impl Study {
 
     /// Runs job `j`.
     pub fn evaluate(&self, job: usize) -> Result<SpeedSummary, String> {
-        let n_speeds = self.speeds().len();
-        let (sample, speed) = (job / n_speeds, self.speeds()[job % n_speeds]);
-        let case = self
-            .space()
-            .case(&self.tree, &self.values(sample))
-            .map_err(|e| e.to_string())?;
-        simulation::run(&case, speed)
-            .map(|r| r.summary)
-            .map_err(|e| e.to_string())
+        let mut one = self.evaluate_many(&[job]);
+        one.pop().expect("one result per job")
     }
 
     /// Runs the jobs `jobs` (a group that the engine hands out together) in lock-step
