@@ -46,12 +46,15 @@ fn paper_time_loop_120_kmh(bencher: divan::Bencher) {
     });
 }
 
-/// Study throughput on one core: the first 24 jobs of the paper's 13-parameter Sobol study
-/// (8 samples at 90, 120 and 150 km/h), as `rocs sensitivity` runs them (`grouped = true`: in
-/// the engine's groups of one speed, 4 runs advanced in lock-step) or one by one; divan reports
-/// runs per second (items/s) on one thread.
-#[divan::bench(sample_count = 3, sample_size = 1, args = [false, true])]
-fn study_runs_per_core(bencher: divan::Bencher, grouped: bool) {
+/// Study throughput on one core: the first 48 jobs of the paper's 13-parameter Sobol study
+/// (16 samples at 90, 120 and 150 km/h) run one by one (`alone`), in lock-step groups of
+/// `LANES` runs of one speed (`by_speed`, the engine until session 5), or, as `rocs
+/// sensitivity` now hands them out, of about equal length (`by_length`, jobs sorted by
+/// `Study::job_costs`: the samples change the span length, so runs at one speed differ in
+/// length and the short ones of a group would wait for the longest); divan reports runs per
+/// second (items/s) on one thread.
+#[divan::bench(sample_count = 3, sample_size = 1, args = ["alone", "by_speed", "by_length"])]
+fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
     use rocs::study::plan::{Quantity, SensitivitySpec, Study, StudySpec};
     let tree = rocs::case::CaseTree::reference();
     let spec = SensitivitySpec {
@@ -67,22 +70,23 @@ fn study_runs_per_core(bencher: divan::Bencher, grouped: bool) {
         bootstrap_seed: 1,
     };
     let study = Study::new(StudySpec::Sensitivity(spec)).unwrap();
-    let jobs = study.n_jobs().min(24);
+    let jobs = study.n_jobs().min(48);
+    let costs = study.job_costs();
+    let mut sorted: Vec<usize> = (0..jobs).collect();
+    match order {
+        "by_speed" => sorted.sort_by_key(|&j| (j % 3, j)),
+        _ => sorted.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b))),
+    }
     bencher
         .counter(divan::counter::ItemsCount::new(jobs))
-        .bench(|| {
-            // As the study engine hands them out: groups of one speed (run in lock-step).
-            let mut by_speed: Vec<usize> = (0..jobs).collect();
-            by_speed.sort_by_key(|&j| (j % 3, j));
-            match grouped {
-                true => (by_speed.chunks(rocs::study::batch::JOB_GROUP))
-                    .flat_map(|g| study.evaluate_many(g))
-                    .map(|r| r.unwrap().statistics.std)
-                    .sum::<f64>(),
-                false => (by_speed.iter())
-                    .map(|&j| study.evaluate(j).unwrap().statistics.std)
-                    .sum(),
-            }
+        .bench(|| match order {
+            "alone" => (sorted.iter())
+                .map(|&j| study.evaluate(j).unwrap().statistics.std)
+                .sum::<f64>(),
+            _ => (sorted.chunks(rocs::study::batch::JOB_GROUP))
+                .flat_map(|g| study.evaluate_many(g))
+                .map(|r| r.unwrap().statistics.std)
+                .sum::<f64>(),
         });
 }
 
@@ -187,8 +191,8 @@ fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
 }
 
 /// The rail's step for the known loads (predictor, band product, full solve), per run-step:
-/// one system alone against four in lock-step (`NewmarkLanes`), on the reference rail.
-#[divan::bench(args = [1, 4])]
+/// one system alone against `LANES` in lock-step (`NewmarkLanes`), on the reference rail.
+#[divan::bench(args = [1, rocs::linalg::LANES])]
 fn rail_step_per_run(bencher: divan::Bencher, lanes: usize) {
     use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
     let rail = rocs::assembly::RailModel::vertical_from_case(&Case::reference()).unwrap();
@@ -196,13 +200,13 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: usize) {
     let n = s.mass.size();
     let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
     let mut one = NewmarkSystem::at_rest(s, settings, vec![1e-3; n]).unwrap();
-    let mut four = NewmarkLanes::new([&one, &one, &one, &one]).unwrap();
-    let load: Vec<wide::f64x4> = s
+    let mut group = NewmarkLanes::new([&one; rocs::linalg::LANES]).unwrap();
+    let load: Vec<rocs::linalg::LaneVector> = s
         .gravity_load
         .iter()
-        .map(|&g| wide::f64x4::splat(g))
+        .map(|&g| rocs::linalg::LaneVector::splat(g))
         .collect();
-    let (mut x, mut xs) = (vec![0.0; n], vec![wide::f64x4::ZERO; n]);
+    let (mut x, mut xs) = (vec![0.0; n], vec![rocs::linalg::LaneVector::ZERO; n]);
     bencher
         .counter(divan::counter::ItemsCount::new(lanes))
         .bench_local(|| match lanes {
@@ -212,8 +216,7 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: usize) {
                 one.advance(&x);
             }
             _ => {
-                four.predict_and_solve(&load, &mut xs);
-                four.advance(&xs);
+                group.advance_and_solve(&load, &mut xs);
             }
         });
 }

@@ -13,7 +13,6 @@
 //! dense eigenproblems of the modal view ([`generalized_eigen`]) and as the reference in tests.
 
 use thiserror::Error;
-use wide::f64x4;
 
 /// Failures of the band factorisation.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -332,52 +331,107 @@ impl BandLdlt {
         x: &mut [f64],
         nonzero: std::ops::Range<usize>,
     ) -> std::ops::Range<usize> {
+        let [support] = self.solve_local_many([x], [nonzero]);
+        support
+    }
+
+    /// [`BandLdlt::solve_local_in_place`] for `R` right-hand sides at once, each with its own
+    /// rows `nonzero[r]`; each gives bit for bit what it gives alone.
+    ///
+    /// Why: a substitution is a chain of dependent operations (each row waits for the one
+    /// before), so one leaves most of the processor idle; the rows of `R` independent chains
+    /// side by side take little more time than those of one.
+    pub fn solve_local_many<const R: usize>(
+        &self,
+        xs: [&mut [f64]; R],
+        nonzero: [std::ops::Range<usize>; R],
+    ) -> [std::ops::Range<usize>; R] {
         const NEGLIGIBLE: f64 = 1e-20;
         let (n, b) = (self.size, self.bandwidth);
-        assert!(x.len() == n && nonzero.end <= n);
-        let first = nonzero.start;
-        let mut end = n;
-        let (mut largest, mut small_run) = (0.0f64, 0);
-        for i in first..n {
-            let mut s = x[i];
-            for k in first.max(i.saturating_sub(b))..i {
-                s -= self.lower[i * b + b - (i - k)] * x[k];
+        assert!(xs
+            .iter()
+            .zip(&nonzero)
+            .all(|(x, rows)| x.len() == n && rows.start <= rows.end && rows.end <= n));
+        let first = nonzero.clone().map(|rows| rows.start);
+        // Forward: row i of every chain that has started and not yet stopped.
+        let mut end = [n; R];
+        let (mut largest, mut small_run, mut active) = ([0.0f64; R], [0usize; R], [true; R]);
+        for i in first.iter().copied().min().unwrap_or(n)..n {
+            for r in 0..R {
+                if !active[r] || i < first[r] {
+                    continue;
+                }
+                let x = &mut *xs[r];
+                let s = if b == 3 && i >= first[r] + 3 {
+                    // The general loop below for a full band of 3, without its loop.
+                    let l: &[f64; 3] = self.lower[3 * i..3 * i + 3].try_into().expect("row");
+                    let w: &[f64; 3] = x[i - 3..i].try_into().expect("rows");
+                    x[i] - l[0] * w[0] - l[1] * w[1] - l[2] * w[2]
+                } else {
+                    let mut s = x[i];
+                    for k in first[r].max(i.saturating_sub(b))..i {
+                        s -= self.lower[i * b + b - (i - k)] * x[k];
+                    }
+                    s
+                };
+                x[i] = s;
+                largest[r] = largest[r].max(s.abs());
+                small_run[r] = if s.abs() <= NEGLIGIBLE * largest[r] {
+                    small_run[r] + 1
+                } else {
+                    0
+                };
+                if i >= nonzero[r].end && small_run[r] > b {
+                    end[r] = i + 1;
+                    active[r] = false;
+                }
             }
-            x[i] = s;
-            largest = largest.max(s.abs());
-            small_run = if s.abs() <= NEGLIGIBLE * largest {
-                small_run + 1
-            } else {
-                0
-            };
-            if i >= nonzero.end && small_run > b {
-                end = i + 1;
+            if active.iter().all(|&a| !a) {
                 break;
             }
         }
-        for i in first..end {
-            x[i] *= self.inv_diag[i];
-        }
-        let mut start = 0;
-        (largest, small_run) = (0.0, 0);
-        for i in (0..end).rev() {
-            let mut s = x[i];
-            for d in (0..b).filter(|d| i + 1 + d < end) {
-                s -= self.upper[i * b + d] * x[i + 1 + d];
+        for r in 0..R {
+            for i in first[r]..end[r] {
+                xs[r][i] *= self.inv_diag[i];
             }
-            x[i] = s;
-            largest = largest.max(s.abs());
-            small_run = if s.abs() <= NEGLIGIBLE * largest {
-                small_run + 1
-            } else {
-                0
-            };
-            if i < first && small_run > b {
-                start = i;
+        }
+        // Backward, from each chain's end.
+        let mut start = [0; R];
+        (largest, small_run, active) = ([0.0; R], [0; R], [true; R]);
+        for i in (0..end.iter().copied().max().unwrap_or(0)).rev() {
+            for r in 0..R {
+                if !active[r] || i >= end[r] {
+                    continue;
+                }
+                let x = &mut *xs[r];
+                let s = if b == 3 && i + 3 < end[r] {
+                    let u: &[f64; 3] = self.upper[3 * i..3 * i + 3].try_into().expect("row");
+                    let w: &[f64; 3] = x[i + 1..i + 4].try_into().expect("rows");
+                    x[i] - u[0] * w[0] - u[1] * w[1] - u[2] * w[2]
+                } else {
+                    let mut s = x[i];
+                    for d in (0..b).filter(|d| i + 1 + d < end[r]) {
+                        s -= self.upper[i * b + d] * x[i + 1 + d];
+                    }
+                    s
+                };
+                x[i] = s;
+                largest[r] = largest[r].max(s.abs());
+                small_run[r] = if s.abs() <= NEGLIGIBLE * largest[r] {
+                    small_run[r] + 1
+                } else {
+                    0
+                };
+                if i < first[r] && small_run[r] > b {
+                    start[r] = i;
+                    active[r] = false;
+                }
+            }
+            if active.iter().all(|&a| !a) {
                 break;
             }
         }
-        start..end
+        std::array::from_fn(|r| start[r]..end[r])
     }
 
     fn solve_many<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
@@ -487,31 +541,43 @@ impl BandLdlt {
     }
 }
 
-/// Runs advanced together by [`LaneBand`] (one 256-bit vector of `f64`).
-pub const LANES: usize = 4;
+/// Runs advanced together by [`LaneBand`]: eight, one 512-bit vector of `f64` (two 256-bit
+/// ones without AVX-512). Measured against four on the study benchmark
+/// (`cargo bench --bench simulate -- study_runs_per_core`): see the README's Performance.
+pub const LANES: usize = 8;
+
+/// [`LANES`] values of `f64`, one per lane, as stored by the lock-step kernels.
+pub type LaneVector = wide::f64x8;
 
 /// [`LANES`] band systems of the same size and half-bandwidth 3 (the planar beam's) stored
-/// interleaved, value `[i][lane]`, for a [`BandPairOperator`] product and a [`BandLdlt`] solve
-/// of all of them at once: the independent runs of a study advance in lock-step.
+/// interleaved, value `[i][lane]`: the product `A x + B z` of a [`BandPairOperator`] and the
+/// solve of a [`BandLdlt`] of all of them at once, so that the independent runs of a study
+/// advance in lock-step.
 ///
 /// Why: one solve is a chain of dependent operations (each row waits for the one before), so a
 /// single run leaves most of the processor idle; the chains of several runs side by side take
-/// about the time of one, and the product's multiply-adds of several runs fill a vector
-/// register each. Each lane performs exactly the operations, in the same order, of its own
+/// about the time of one, and the multiply-adds of several runs fill a vector register each.
+/// With 8 lanes the step streams about 1.5 MB through the level-2 cache, so it is bound by
+/// that bandwidth, not by arithmetic: each matrix is therefore stored once (its lower band and
+/// diagonal; the upper band is read from the rows below, the same values since the matrices
+/// are symmetric), and the product, the forward substitution and whatever produces `x` and `z`
+/// (the Newmark update, see [`LaneBand::product_and_solve`]) run in one pass.
+///
+/// Each lane performs exactly the operations, in the same order, of its own
 /// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
-/// those of a run alone. The kernels are generic over the arithmetic (`LaneOps`: AVX or
-/// portable), because the compiler, left to vectorise `[f64; 4]` loops itself, shuffled values
-/// across rows and was no faster than one run at a time.
+/// those of a run alone. The kernels are generic over the arithmetic (`LaneOps`: AVX-512, AVX
+/// or portable), because the compiler, left to vectorise `[f64; 4]` loops itself, shuffled
+/// values across rows and was no faster than one run at a time.
 #[derive(Debug, Clone)]
 pub struct LaneBand {
     size: usize,
-    // products[14 i + 2 d + m] = matrix m (A: 0, B: 1) at (i, i + d − 3), per lane: one row's
-    // band is contiguous, so the product streams through memory.
-    products: Vec<f64x4>,
-    // lower[3 i + d], upper[3 i + d], inv_diag[i]: as in BandLdlt, per lane.
-    lower: Vec<f64x4>,
-    upper: Vec<f64x4>,
-    inv_diag: Vec<f64x4>,
+    // products[8 i + 2 d + m] = matrix m (A: 0, B: 1) at (i, i + d − 3) for d = 0..=3, per lane:
+    // one row's lower band and diagonal are contiguous.
+    products: Vec<LaneVector>,
+    // lower[3 i + d] = L[i][i − 3 + d] and inv_diag[i] = 1/D[i], as in BandLdlt, per lane
+    // (BandLdlt's `upper` holds the same values; the backward pass reads them here).
+    lower: Vec<LaneVector>,
+    inv_diag: Vec<LaneVector>,
 }
 
 impl LaneBand {
@@ -526,19 +592,18 @@ impl LaneBand {
         {
             return None;
         }
-        let interleave = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<f64x4> {
+        let interleave = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<LaneVector> {
             (0..len)
-                .map(|k| f64x4::from(std::array::from_fn::<f64, LANES, _>(|lane| get(lane, k))))
+                .map(|k| {
+                    LaneVector::from(std::array::from_fn::<f64, LANES, _>(|lane| get(lane, k)))
+                })
                 .collect()
         };
         Some(Self {
             size: n,
-            products: interleave(
-                &|l, k| systems[l].0.diagonals[(k % 14) * n + k / 14],
-                14 * n,
-            ),
+            // Entry 8 i + 2 d + m of row i, diagonal d ≤ 3, is BandPairOperator's (2 d + m, i).
+            products: interleave(&|l, k| systems[l].0.diagonals[(k % 8) * n + k / 8], 8 * n),
             lower: interleave(&|l, k| systems[l].1.lower[k], 3 * n),
-            upper: interleave(&|l, k| systems[l].1.upper[k], 3 * n),
             inv_diag: interleave(&|l, k| systems[l].1.inv_diag[k], n),
         })
     }
@@ -548,90 +613,112 @@ impl LaneBand {
         self.size
     }
 
-    /// `y ← A x + B z` in every lane, with the arithmetic `o`; allocates nothing.
+    /// `x ← (L D Lᵀ)⁻¹ (A p + B q + load)` in every lane, with the arithmetic `o`, where row `j`
+    /// of `p` and `q` is `inputs(j, x[j])`, called once per row in increasing `j` and before `x[j]`
+    /// is overwritten (so `inputs` may read the old `x`: the Newmark update reads the new
+    /// displacement there). Allocates nothing.
+    ///
+    /// One pass does the product and the forward substitution: `p` and `q` live in a ring of
+    /// 8 rows (`i − 3 ..= i + 3` are needed by row `i`), so they never go to memory.
     #[inline(always)]
-    pub(crate) fn mul_into<O: LaneOps>(&self, o: O, x: &[O::V], z: &[O::V], y: &mut [O::V]) {
+    pub(crate) fn product_and_solve<O: LaneOps>(
+        &self,
+        o: O,
+        x: &mut [O::V],
+        load: &[O::V],
+        mut inputs: impl ProductInputs<O::V>,
+    ) {
         let n = self.size;
-        assert!(x.len() == n && z.len() == n && y.len() == n);
+        assert!(x.len() == n && load.len() == n && n > 6);
         let products: &[O::V] = bytemuck::cast_slice(&self.products);
-        // Rows whose band leaves the matrix skip the missing diagonals, as BandPairOperator's
-        // edge rows do.
-        for i in (0..3).chain(n - 3..n) {
-            let mut acc = o.zero();
-            for d in 3usize.saturating_sub(i)..7.min(n + 3 - i) {
-                let (a, b) = (products[14 * i + 2 * d], products[14 * i + 2 * d + 1]);
-                acc = o.add(acc, o.add(o.mul(a, x[i + d - 3]), o.mul(b, z[i + d - 3])));
-            }
-            y[i] = acc;
-        }
-        let inner = y[3..n - 3]
-            .iter_mut()
-            .zip(products[42..14 * (n - 3)].chunks_exact(14))
-            .zip(x.windows(7).zip(z.windows(7)));
-        for ((out, band), (xs, zs)) in inner {
-            let band: &[O::V; 14] = band.try_into().expect("a row's band");
-            let xs: &[O::V; 7] = xs.try_into().expect("7 rows");
-            let zs: &[O::V; 7] = zs.try_into().expect("7 rows");
-            let mut acc = o.zero();
-            for d in 0..7 {
-                acc = o.add(
-                    acc,
-                    o.add(o.mul(band[2 * d], xs[d]), o.mul(band[2 * d + 1], zs[d])),
-                );
-            }
-            *out = acc;
-        }
-    }
-
-    /// Solves `A x = rhs` in place in every lane, with the arithmetic `o`; allocates nothing.
-    #[inline(always)]
-    pub(crate) fn solve_in_place<O: LaneOps>(&self, o: O, v: &mut [O::V]) {
-        let n = self.size;
-        assert_eq!(v.len(), n);
         let lower: &[O::V] = bytemuck::cast_slice(&self.lower);
-        let upper: &[O::V] = bytemuck::cast_slice(&self.upper);
         let inv_diag: &[O::V] = bytemuck::cast_slice(&self.inv_diag);
-        // Forward: the first 3 rows with the general loop, then the solved values of the 3
-        // rows before ride along in registers.
-        for i in 0..3 {
-            let mut s = v[i];
-            for k in 0..i {
-                s = o.sub(s, o.mul(lower[i * 3 + 3 - (i - k)], v[k]));
-            }
-            v[i] = s;
+        let (mut p, mut q) = ([o.zero(); 8], [o.zero(); 8]);
+        for j in 0..3 {
+            (p[j], q[j]) = inputs.row(j, x[j]);
         }
-        let (mut w0, mut w1, mut w2) = (v[0], v[1], v[2]);
-        for (i, x) in v.iter_mut().enumerate().skip(3) {
+        // Forward substitution, the first 3 rows with the general loop (the unscaled values
+        // kept in `head`), then the 3 rows before ride along in registers; each row is
+        // scaled by 1/D as soon as it is done.
+        let mut head = [o.zero(); 3];
+        for i in 0..3 {
+            (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
+            let mut s = product_row(o, products, n, i, &p, &q, load[i]);
+            for k in 0..i {
+                s = o.sub(s, o.mul(lower[i * 3 + 3 - (i - k)], head[k]));
+            }
+            head[i] = s;
+            x[i] = o.mul(s, inv_diag[i]);
+        }
+        let [mut w0, mut w1, mut w2] = head;
+        for i in 3..n {
+            if i + 3 < n {
+                (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
+            }
             let l: &[O::V; 3] = lower[i * 3..i * 3 + 3].try_into().expect("row of L");
-            let mut s = *x;
+            let mut s = product_row(o, products, n, i, &p, &q, load[i]);
             s = o.sub(s, o.mul(l[0], w0));
             s = o.sub(s, o.mul(l[1], w1));
             s = o.sub(s, o.mul(l[2], w2));
-            *x = s;
+            x[i] = o.mul(s, inv_diag[i]);
             (w0, w1, w2) = (w1, w2, s);
         }
-        for (x, &d) in v.iter_mut().zip(inv_diag) {
-            *x = o.mul(*x, d);
-        }
-        // Backward, the same way from the end.
+        // Backward, the same way from the end; L[i + 1 + d][i] is lower[3 (i + 1 + d) + 2 − d].
         for i in (n - 3..n).rev() {
-            let mut s = v[i];
+            let mut s = x[i];
             for d in (0..3).rev().filter(|d| i + 1 + d < n) {
-                s = o.sub(s, o.mul(upper[i * 3 + d], v[i + 1 + d]));
+                s = o.sub(s, o.mul(lower[3 * (i + 1 + d) + 2 - d], x[i + 1 + d]));
             }
-            v[i] = s;
+            x[i] = s;
         }
-        let (mut w0, mut w1, mut w2) = (v[n - 3], v[n - 2], v[n - 1]);
-        for (i, x) in v.iter_mut().enumerate().take(n - 3).rev() {
-            let u: &[O::V; 3] = upper[i * 3..i * 3 + 3].try_into().expect("row of Lᵀ");
-            let mut s = *x;
-            s = o.sub(s, o.mul(u[2], w2));
-            s = o.sub(s, o.mul(u[1], w1));
-            s = o.sub(s, o.mul(u[0], w0));
-            *x = s;
+        let (mut w0, mut w1, mut w2) = (x[n - 3], x[n - 2], x[n - 1]);
+        for i in (0..n - 3).rev() {
+            let mut s = x[i];
+            s = o.sub(s, o.mul(lower[3 * (i + 3)], w2));
+            s = o.sub(s, o.mul(lower[3 * (i + 2) + 1], w1));
+            s = o.sub(s, o.mul(lower[3 * (i + 1) + 2], w0));
+            x[i] = s;
             (w0, w1, w2) = (s, w0, w1);
         }
     }
+}
+
+/// Row `i` of `A p + B q + load` for [`LaneBand::product_and_solve`], its band left to right as
+/// [`BandPairOperator`] adds it (rows at the edges skip the diagonals that leave the matrix);
+/// `p` and `q` hold row `j` at `j & 7`. A function, not a closure, so that it is compiled with
+/// the instruction set of the kernel it is inlined into.
+#[inline(always)]
+fn product_row<O: LaneOps>(
+    o: O,
+    products: &[O::V],
+    n: usize,
+    i: usize,
+    p: &[O::V; 8],
+    q: &[O::V; 8],
+    load: O::V,
+) -> O::V {
+    let mut acc = o.zero();
+    for d in 3usize.saturating_sub(i)..7.min(n + 3 - i) {
+        let j = i + d - 3;
+        // (i, j) is stored in row max(i, j) at diagonal 3 − |i − j|.
+        let at = if d <= 3 {
+            8 * i + 2 * d
+        } else {
+            8 * j + 2 * (6 - d)
+        };
+        let (a, b) = (products[at], products[at + 1]);
+        acc = o.add(acc, o.add(o.mul(a, p[j & 7]), o.mul(b, q[j & 7])));
+    }
+    o.add(acc, load)
+}
+
+/// What produces row `j` of the inputs `p`, `q` of [`LaneBand::product_and_solve`] from the
+/// old `x[j]`. A trait with an `#[inline(always)]` method, not a closure, so that it is
+/// compiled with the instruction set of the kernel (a closure would be compiled without it,
+/// and every vector operation in it would become a call).
+pub(crate) trait ProductInputs<V> {
+    /// `(p[j], q[j])`.
+    fn row(&mut self, j: usize, x: V) -> (V, V);
 }
 
 /// The arithmetic of a lock-step group: [`LANES`] `f64` at a time, each operation one IEEE
@@ -640,7 +727,7 @@ impl LaneBand {
 /// function built for the instruction set of the implementation (see
 /// [`crate::solver::newmark::NewmarkLanes`]).
 pub(crate) trait LaneOps: Copy {
-    /// Four lanes in a register.
+    /// All lanes, in one or more registers.
     type V: Copy + bytemuck::Pod;
     /// All lanes zero.
     fn zero(self) -> Self::V;
@@ -652,34 +739,35 @@ pub(crate) trait LaneOps: Copy {
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
 }
 
-/// Portable arithmetic (`wide::f64x4`: two 128-bit halves on the x86-64 baseline).
+/// Portable arithmetic (`wide::f64x8`: four 128-bit quarters on the x86-64 baseline).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Portable;
 
 impl LaneOps for Portable {
-    type V = f64x4;
+    type V = LaneVector;
     #[inline(always)]
-    fn zero(self) -> f64x4 {
-        f64x4::ZERO
+    fn zero(self) -> LaneVector {
+        LaneVector::ZERO
     }
     #[inline(always)]
-    fn add(self, a: f64x4, b: f64x4) -> f64x4 {
+    fn add(self, a: LaneVector, b: LaneVector) -> LaneVector {
         a + b
     }
     #[inline(always)]
-    fn sub(self, a: f64x4, b: f64x4) -> f64x4 {
+    fn sub(self, a: LaneVector, b: LaneVector) -> LaneVector {
         a - b
     }
     #[inline(always)]
-    fn mul(self, a: f64x4, b: f64x4) -> f64x4 {
+    fn mul(self, a: LaneVector, b: LaneVector) -> LaneVector {
         a * b
     }
 }
 
-/// 256-bit AVX arithmetic. Why intrinsics: `wide::f64x4` is compiled for the portable baseline
-/// and stays two 128-bit halves even inside AVX code (measured: no ymm instruction), and the
-/// compiler's own vectorisation of `[f64; 4]` loops shuffled values across rows. An `Avx` can
-/// only be obtained from [`Avx::detect`], i.e. on a processor that has AVX.
+/// 256-bit AVX arithmetic, two registers per lane vector. Why intrinsics: `wide` is compiled
+/// for the portable baseline and stays 128-bit pieces even inside AVX code (measured: no ymm
+/// instruction), and the compiler's own vectorisation of `[f64; 4]` loops shuffled values
+/// across rows. An `Avx` can only be obtained from [`Avx::detect`], i.e. on a processor that
+/// has AVX.
 #[cfg(target_arch = "x86_64")]
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Avx(());
@@ -694,23 +782,63 @@ impl Avx {
 
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx {
-    type V = std::arch::x86_64::__m256d;
+    type V = [std::arch::x86_64::__m256d; 2];
     // SAFETY (all four): an `Avx` exists only when the processor has AVX (`Avx::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_setzero_pd() }
+        unsafe { [std::arch::x86_64::_mm256_setzero_pd(); 2] }
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_add_pd(a, b) }
+        use std::arch::x86_64::_mm256_add_pd as op;
+        unsafe { [op(a[0], b[0]), op(a[1], b[1])] }
     }
     #[inline(always)]
     fn sub(self, a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_sub_pd(a, b) }
+        use std::arch::x86_64::_mm256_sub_pd as op;
+        unsafe { [op(a[0], b[0]), op(a[1], b[1])] }
     }
     #[inline(always)]
     fn mul(self, a: Self::V, b: Self::V) -> Self::V {
-        unsafe { std::arch::x86_64::_mm256_mul_pd(a, b) }
+        use std::arch::x86_64::_mm256_mul_pd as op;
+        unsafe { [op(a[0], b[0]), op(a[1], b[1])] }
+    }
+}
+
+/// 512-bit AVX-512 arithmetic, one register per lane vector. An `Avx512` can only be obtained
+/// from [`Avx512::detect`], i.e. on a processor that has AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Avx512(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512 {
+    /// `Some` when the processor has AVX-512F.
+    pub(crate) fn detect() -> Option<Self> {
+        std::arch::is_x86_feature_detected!("avx512f").then_some(Avx512(()))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl LaneOps for Avx512 {
+    type V = std::arch::x86_64::__m512d;
+    // SAFETY (all four): an `Avx512` exists only when the processor has AVX-512F
+    // (`Avx512::detect`).
+    #[inline(always)]
+    fn zero(self) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_setzero_pd() }
+    }
+    #[inline(always)]
+    fn add(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_add_pd(a, b) }
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_sub_pd(a, b) }
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_mul_pd(a, b) }
     }
 }
 

@@ -163,11 +163,11 @@ fn run_study(
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<JobRecord>> {
-    // Groups of one speed, run in lock-step (`Study::evaluate_many`), as the CLI's engine
-    // hands them out: `order[k]` is the k-th job run.
-    let n_speeds = study.speeds().len();
+    // Groups of about equal length, run in lock-step (`Study::evaluate_many`), as the CLI's
+    // engine hands them out: `order[k]` is the k-th job run.
+    let costs = study.job_costs();
     let mut order: Vec<usize> = (0..study.n_jobs()).collect();
-    order.sort_by_key(|&j| (j % n_speeds, j));
+    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
     let lanes = rocs::simulation::LOCKSTEP_LANES;
     let results = run_parallel_groups(py, order.len(), lanes, threads, progress, |range| {
         study.evaluate_many(&order[range])

@@ -427,6 +427,12 @@ impl Case {
         )
     }
 
+    /// About how many time steps a run at `speed_kmh` takes (the line's length over the
+    /// distance per step): what a run costs, to group runs of equal length.
+    pub fn time_steps(&self, speed_kmh: f64) -> f64 {
+        self.line.length() / (speed_kmh / 3.6 * self.time_step(speed_kmh))
+    }
+
     /// The merged case tree this case was built from (to echo or vary it).
     pub fn tree(&self) -> &CaseTree {
         &self.tree
@@ -625,17 +631,22 @@ fn set_in_value(
     set_in_value(child, rest, value, path)
 }
 
-fn reference_table() -> Table {
-    REFERENCE_CASE_TOML
-        .parse::<Table>()
-        .expect("embedded reference case parses")
+/// The embedded reference case, parsed once: every [`CaseTree::set`] and every build checks
+/// against it, and a study builds a case per run (parsing it each time cost about 0.7 ms).
+fn reference_table() -> &'static Table {
+    static TABLE: std::sync::LazyLock<Table> = std::sync::LazyLock::new(|| {
+        REFERENCE_CASE_TOML
+            .parse::<Table>()
+            .expect("embedded reference case parses")
+    });
+    &TABLE
 }
 
 impl CaseTree {
     /// The embedded reference case.
     pub fn reference() -> Self {
         CaseTree {
-            table: reference_table(),
+            table: reference_table().clone(),
             base_dir: None,
         }
     }
@@ -648,7 +659,7 @@ impl CaseTree {
                 source_name: source_name.to_string(),
                 message: e.to_string().trim().to_string(),
             })?;
-        merge_into(&mut self.table, &reference_table(), user, "", source_name)
+        merge_into(&mut self.table, reference_table(), user, "", source_name)
     }
 
     /// The reference case with the file at `path` merged in.
@@ -668,7 +679,7 @@ impl CaseTree {
         let segments = parse_path(path)?;
         let reference = reference_table();
         let mut node = &mut self.table;
-        let mut reference_node = Some(&reference);
+        let mut reference_node = Some(reference);
         let mut prefix = String::new();
         let (last, parents) = segments.split_last().expect("a path has one segment");
         // Walk the table keys; an index can only come last in the case format.
@@ -707,7 +718,7 @@ impl CaseTree {
                     .ok_or_else(|| {
                         unknown(
                             full.clone(),
-                            allowed_keys(reference_node.unwrap_or(&reference), &prefix),
+                            allowed_keys(reference_node.unwrap_or(reference), &prefix),
                         )
                     })?;
                 let v = coerce(&full, &reference_value, value)?;
@@ -1280,7 +1291,7 @@ double precision can factorise (see docs/reference-case.md, \"Bounds\")",
             _ => {}
         }
     }
-    let reference = Value::Table(reference_table());
+    let reference = Value::Table(reference_table().clone());
     let mut out = Ok(());
     walk(
         "",

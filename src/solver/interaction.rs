@@ -32,9 +32,8 @@ use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
 use super::{statics, SolveError};
 use crate::assembly::{gather, pantograph_structure, scatter, RailModel, Structure};
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
-use crate::linalg::LANES;
+use crate::linalg::{LaneVector, LANES};
 use crate::mesh::Dof;
-use wide::f64x4;
 
 /// Most pantographs of one train.
 pub const MAX_PANTOGRAPHS: usize = 5;
@@ -391,14 +390,18 @@ impl Interaction {
             return one_by_one();
         };
         let n = lanes.size();
-        let gravity: Vec<f64x4> = (0..n)
-            .map(|i| f64x4::from(runs.map(|r| r.0.rail.structure.gravity_load[i])))
+        let gravity: Vec<LaneVector> = (0..n)
+            .map(|i| LaneVector::from(runs.map(|r| r.0.rail.structure.gravity_load[i])))
             .collect();
-        let mut rail_free = vec![f64x4::ZERO; n];
+        let mut rail_free = vec![LaneVector::ZERO; n];
         let mut outcome: [Option<Result<(), SolveError>>; LANES] = std::array::from_fn(|_| None);
         let longest = trains.iter().map(|t| t.n_steps).max().unwrap_or(0);
         for step in 1..=longest {
-            lanes.predict_and_solve(&gravity, &mut rail_free);
+            if step == 1 {
+                lanes.solve(&gravity, &mut rail_free);
+            } else {
+                lanes.advance_and_solve(&gravity, &mut rail_free);
+            }
             let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut rail_free);
             for (lane, (train, done)) in trains.iter_mut().zip(&mut outcome).enumerate() {
                 if done.is_none() {
@@ -409,7 +412,6 @@ impl Interaction {
                     }
                 }
             }
-            lanes.advance(&rail_free);
         }
         let mut trains = trains.into_iter();
         outcome.map(|o| {
@@ -483,8 +485,10 @@ impl<'a> Train<'a> {
                     pan_unit,
                     pan_load,
                     pan_free: vec![0.0; n_pan],
-                    rail_unit: vec![0.0; n],
-                    unit_support: 0..0,
+                    rail_units: std::array::from_fn(|_| vec![0.0; n]),
+                    unit_supports: std::array::from_fn(|_| 0..0),
+                    ahead: [(0.0, ([None; 4], [0.0; 4])); UNIT_BATCH],
+                    slot: 0,
                 })
             })
             .collect::<Result<Vec<_>, SolveError>>()?;
@@ -577,18 +581,29 @@ impl<'a> Train<'a> {
         );
         let t = step as f64 * self.dt;
         for (k, (c, u)) in this.collectors.iter().zip(units.iter_mut()).enumerate() {
-            let x = (c.start + self.speed * t).min(self.length);
-            positions[k] = x;
-            at[k] = this.rail.interpolation(x);
-            let (eqs, weights) = &at[k];
-            u.rail_unit[u.unit_support.clone()].fill(0.0);
-            scatter(eqs, weights, 1.0, &mut u.rail_unit);
-            let loaded = eqs.iter().flatten();
-            let (lo, hi) = (
-                *loaded.clone().min().expect("a free DOF"),
-                *loaded.max().expect("a free DOF"),
-            );
-            u.unit_support = rail.solve_local_in_place(&mut u.rail_unit, lo..hi + 1);
+            // The rail's responses to a unit contact force, for this step and the next
+            // UNIT_BATCH − 1 (they depend on the position only), solved side by side.
+            u.slot = (step - 1) % UNIT_BATCH;
+            if u.slot == 0 {
+                let rows: [std::ops::Range<usize>; UNIT_BATCH] = std::array::from_fn(|r| {
+                    let t = (step + r) as f64 * self.dt;
+                    let x = (c.start + self.speed * t).min(self.length);
+                    u.ahead[r] = (x, this.rail.interpolation(x));
+                    let (eqs, weights) = u.ahead[r].1;
+                    let unit = &mut u.rail_units[r];
+                    unit[u.unit_supports[r].clone()].fill(0.0);
+                    scatter(&eqs, &weights, 1.0, unit);
+                    let loaded = eqs.iter().flatten();
+                    let (lo, hi) = (
+                        *loaded.clone().min().expect("a free DOF"),
+                        *loaded.max().expect("a free DOF"),
+                    );
+                    lo..hi + 1
+                });
+                u.unit_supports =
+                    rail.solve_local_many(u.rail_units.each_mut().map(|v| v.as_mut_slice()), rows);
+            }
+            (positions[k], at[k]) = u.ahead[u.slot];
             u.pan.predict_into(&u.pan_load, &mut u.pan_free);
             u.pan.solve_in_place(&mut u.pan_free);
         }
@@ -604,8 +619,8 @@ impl<'a> Train<'a> {
                 w
             }
         };
-        let coupled =
-            (0..np).any(|k| (0..np).any(|l| l != k && overlaps(&units[l].unit_support, &at[k].0)));
+        let coupled = (0..np)
+            .any(|k| (0..np).any(|l| l != k && overlaps(&units[l].unit_support(), &at[k].0)));
         if !coupled {
             for k in 0..np {
                 let (eqs, weights) = &at[k];
@@ -614,7 +629,7 @@ impl<'a> Train<'a> {
                     u.pan_free[0],
                     surface(k, rail_free),
                     u.pan_unit[0],
-                    gather(eqs, weights, &u.rail_unit),
+                    gather(eqs, weights, u.rail_unit()),
                 );
             }
         } else {
@@ -628,15 +643,16 @@ impl<'a> Train<'a> {
                             - (surface(k, rail_free) - c.reference_displacement));
                 for l in 0..np {
                     let (eqs, weights) = &at[k];
-                    a[k][l] = c.stiffness * gather(eqs, weights, &units[l].rail_unit);
+                    a[k][l] = c.stiffness * gather(eqs, weights, units[l].rail_unit());
                 }
                 a[k][k] += 1.0 + c.stiffness * units[k].pan_unit[0];
             }
             complementarity(&a, &trial, np, forces);
         }
         for (u, &f) in units.iter().zip(forces.iter()) {
-            for i in u.unit_support.clone() {
-                rail_free[at_row(i)] += f * u.rail_unit[i];
+            let unit = u.rail_unit();
+            for i in u.unit_support() {
+                rail_free[at_row(i)] += f * unit[i];
             }
         }
         self.history.time.push(t);
@@ -717,8 +733,34 @@ struct Unit<'a> {
     pan_unit: Vec<f64>,
     pan_load: Vec<f64>,
     pan_free: Vec<f64>,
-    rail_unit: Vec<f64>,
-    unit_support: std::ops::Range<usize>,
+    /// The rail's responses to a unit contact force `K̂⁻¹ N(x)` of [`UNIT_BATCH`] consecutive
+    /// steps, each zero outside its support; the current step's is `slot`.
+    rail_units: [Vec<f64>; UNIT_BATCH],
+    unit_supports: [std::ops::Range<usize>; UNIT_BATCH],
+    /// The position of the contact point at those steps and the rail's interpolation there.
+    ahead: [(f64, Interpolation); UNIT_BATCH],
+    slot: usize,
+}
+
+/// The equations and weights of the rail's vertical displacement at a point.
+type Interpolation = ([Option<usize>; 4], [f64; 4]);
+
+/// Steps whose unit responses are solved together ([`BandLdlt::solve_local_many`]): four
+/// chains side by side hide the latency of each (measured: `cargo bench --bench simulate`).
+///
+/// [`BandLdlt::solve_local_many`]: crate::linalg::BandLdlt::solve_local_many
+const UNIT_BATCH: usize = 4;
+
+impl Unit<'_> {
+    /// The rail's response to a unit contact force at this step.
+    fn rail_unit(&self) -> &[f64] {
+        &self.rail_units[self.slot]
+    }
+
+    /// The rows where [`Unit::rail_unit`] is not zero.
+    fn unit_support(&self) -> std::ops::Range<usize> {
+        self.unit_supports[self.slot].clone()
+    }
 }
 
 /// Whether a local response over `support` reaches any of the equations `eqs`.
@@ -864,18 +906,32 @@ mod tests {
         let mut trailing = base.pantograph.clone();
         trailing.distance = 20.0;
         two.trailing.push(trailing);
-        let cases = [base.clone(), stiffer, two, base];
+        let mut softer = base.clone();
+        for s in &mut softer.supports {
+            s.stiffness *= 0.7;
+        }
+        softer.pantograph.static_force *= 1.1;
+        let cases = [base.clone(), stiffer, two, base, softer];
         let interactions: Vec<Interaction> =
             cases.iter().map(|c| Interaction::new(c).unwrap()).collect();
         let window = cases[0].evaluation_window();
         let avg = NewmarkSettings::average_acceleration;
-        // The last lane: a conditionally stable Newmark with too large a step blows up.
+        // Lane 3: a conditionally stable Newmark with too large a step blows up.
         let unstable = NewmarkSettings::new(2e-3, 0.5, 0.05).unwrap();
-        let runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); 4] = [
+        let runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); LANES] = [
             (&interactions[0], 120.0 / 3.6, avg(5e-4).unwrap(), window),
             (&interactions[1], 90.0 / 3.6, avg(5e-4).unwrap(), window),
             (&interactions[2], 150.0 / 3.6, avg(4e-4).unwrap(), window),
             (&interactions[3], 100.0 / 3.6, unstable, window),
+            (&interactions[4], 60.0 / 3.6, avg(5e-4).unwrap(), window),
+            (&interactions[0], 200.0 / 3.6, avg(2.5e-4).unwrap(), window),
+            (
+                &interactions[1],
+                120.0 / 3.6,
+                avg(5e-4).unwrap(),
+                (8.0, 40.0),
+            ),
+            (&interactions[4], 250.0 / 3.6, avg(5e-4).unwrap(), window),
         ];
         let together = Interaction::run_lockstep(runs);
         for ((i, v, s, w), got) in runs.into_iter().zip(together) {

@@ -16,9 +16,10 @@
 use super::SolveError;
 use crate::assembly::Structure;
 #[cfg(target_arch = "x86_64")]
-use crate::linalg::Avx;
-use crate::linalg::{BandLdlt, BandPairOperator, LaneBand, LaneOps, Portable, LANES};
-use wide::f64x4;
+use crate::linalg::{Avx, Avx512};
+use crate::linalg::{
+    BandLdlt, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, LANES,
+};
 
 /// Validated Newmark parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,6 +191,16 @@ impl<'s> NewmarkSystem<'s> {
         self.effective.solve_local_in_place(rhs, nonzero)
     }
 
+    /// [`NewmarkSystem::solve_local_in_place`] for `R` right-hand sides at once (see
+    /// [`BandLdlt::solve_local_many`]).
+    pub fn solve_local_many<const R: usize>(
+        &self,
+        rhs: [&mut [f64]; R],
+        nonzero: [std::ops::Range<usize>; R],
+    ) -> [std::ops::Range<usize>; R] {
+        self.effective.solve_local_many(rhs, nonzero)
+    }
+
     /// Accepts `u₁` as the new displacement and updates velocity and acceleration.
     pub fn advance(&mut self, new_displacement: &[f64]) {
         let [a0, _, a2, a3, _, _] = self.coefficients;
@@ -220,20 +231,23 @@ impl<'s> NewmarkSystem<'s> {
 
 /// [`LANES`] Newmark systems of the same size advanced in lock-step, their vectors interleaved
 /// (`[dof][lane]`, see [`LaneBand`]): each lane does exactly what its own [`NewmarkSystem`]'s
-/// [`predict_into`](NewmarkSystem::predict_into), [`solve_in_place`](NewmarkSystem::solve_in_place)
-/// and [`advance`](NewmarkSystem::advance) do, in the same order, so its results are bit for bit
-/// those of the system run alone; the lanes may have different matrices and time steps.
+/// [`advance`](NewmarkSystem::advance), [`predict_into`](NewmarkSystem::predict_into) and
+/// [`solve_in_place`](NewmarkSystem::solve_in_place) do, in the same order, so its results are
+/// bit for bit those of the system run alone; the lanes may have different matrices and time
+/// steps.
+///
+/// The three are one call ([`NewmarkLanes::advance_and_solve`]): the update of row `j` is
+/// done inside the pass of the product, just before the product needs it (the pass is bound
+/// by memory traffic; see [`LaneBand`]).
 #[derive(Debug, Clone)]
 pub struct NewmarkLanes {
     band: LaneBand,
-    coefficients: [f64x4; 6],
-    time_step: f64x4,
-    gamma: f64x4,
-    displacement: Vec<f64x4>,
-    velocity: Vec<f64x4>,
-    acceleration: Vec<f64x4>,
-    mass_part: Vec<f64x4>,
-    damping_part: Vec<f64x4>,
+    coefficients: [LaneVector; 6],
+    time_step: LaneVector,
+    gamma: LaneVector,
+    displacement: Vec<LaneVector>,
+    velocity: Vec<LaneVector>,
+    acceleration: Vec<LaneVector>,
 }
 
 impl NewmarkLanes {
@@ -241,20 +255,20 @@ impl NewmarkLanes {
     /// (> 6) and half-bandwidth 3.
     pub fn new(systems: [&NewmarkSystem<'_>; LANES]) -> Option<Self> {
         let band = LaneBand::new(systems.map(|s| (&s.inertia_and_damping, &s.effective)))?;
-        let lanes = |f: fn(&NewmarkSystem<'_>, usize) -> f64| -> Vec<f64x4> {
+        let lanes = |f: fn(&NewmarkSystem<'_>, usize) -> f64| -> Vec<LaneVector> {
             (0..band.size())
-                .map(|i| f64x4::from(systems.map(|s| f(s, i))))
+                .map(|i| LaneVector::from(systems.map(|s| f(s, i))))
                 .collect()
         };
         Some(Self {
-            coefficients: std::array::from_fn(|c| f64x4::from(systems.map(|s| s.coefficients[c]))),
-            time_step: f64x4::from(systems.map(|s| s.settings.time_step)),
-            gamma: f64x4::from(systems.map(|s| s.settings.gamma)),
+            coefficients: std::array::from_fn(|c| {
+                LaneVector::from(systems.map(|s| s.coefficients[c]))
+            }),
+            time_step: LaneVector::from(systems.map(|s| s.settings.time_step)),
+            gamma: LaneVector::from(systems.map(|s| s.settings.gamma)),
             displacement: lanes(|s, i| s.displacement[i]),
             velocity: lanes(|s, i| s.velocity[i]),
             acceleration: lanes(|s, i| s.acceleration[i]),
-            mass_part: lanes(|s, i| s.mass_part[i]),
-            damping_part: lanes(|s, i| s.damping_part[i]),
             band,
         })
     }
@@ -264,91 +278,130 @@ impl NewmarkLanes {
         self.band.size()
     }
 
-    /// [`NewmarkSystem::predict_into`] then [`NewmarkSystem::solve_in_place`] in every lane:
-    /// `rhs` holds `K̂⁻¹ r̂` of each lane.
-    pub fn predict_and_solve(&mut self, load: &[f64x4], rhs: &mut [f64x4]) {
+    /// The first step from the current state: [`NewmarkSystem::predict_into`] then
+    /// [`NewmarkSystem::solve_in_place`] in every lane; `x` (its input ignored) receives
+    /// `K̂⁻¹ r̂` of each lane.
+    pub fn solve(&mut self, load: &[LaneVector], x: &mut [LaneVector]) {
+        self.dispatch::<false>(load, x);
+    }
+
+    /// Every later step: [`NewmarkSystem::advance`] to the new displacement held in `x`, then
+    /// [`NewmarkSystem::predict_into`] and [`NewmarkSystem::solve_in_place`] in every lane; `x`
+    /// receives `K̂⁻¹ r̂` of the next step.
+    pub fn advance_and_solve(&mut self, load: &[LaneVector], x: &mut [LaneVector]) {
+        self.dispatch::<true>(load, x);
+    }
+
+    /// The step with the fastest arithmetic the processor has.
+    fn dispatch<const ADVANCE: bool>(&mut self, load: &[LaneVector], x: &mut [LaneVector]) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx512) = Avx512::detect() {
+            // SAFETY: the processor has AVX-512F (`detect`).
+            return unsafe { self.step_avx512::<ADVANCE>(avx512, load, x) };
+        }
         #[cfg(target_arch = "x86_64")]
         if let Some(avx) = Avx::detect() {
             // SAFETY: the processor has AVX (`detect`).
-            return unsafe { self.predict_and_solve_avx(avx, load, rhs) };
+            return unsafe { self.step_avx::<ADVANCE>(avx, load, x) };
         }
-        self.predict_and_solve_with(Portable, load, rhs);
+        self.step_with::<_, ADVANCE>(Portable, load, x);
     }
 
-    /// [`NewmarkLanes::predict_and_solve`] compiled for AVX, with its 256-bit arithmetic.
+    /// The step compiled for AVX-512F, with its 512-bit arithmetic.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn step_avx512<const ADVANCE: bool>(
+        &mut self,
+        avx512: Avx512,
+        load: &[LaneVector],
+        x: &mut [LaneVector],
+    ) {
+        self.step_with::<_, ADVANCE>(avx512, load, x);
+    }
+
+    /// The step compiled for AVX, with its 256-bit arithmetic.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn predict_and_solve_avx(&mut self, avx: Avx, load: &[f64x4], rhs: &mut [f64x4]) {
-        self.predict_and_solve_with(avx, load, rhs);
+    fn step_avx<const ADVANCE: bool>(
+        &mut self,
+        avx: Avx,
+        load: &[LaneVector],
+        x: &mut [LaneVector],
+    ) {
+        self.step_with::<_, ADVANCE>(avx, load, x);
     }
 
     #[inline(always)]
-    fn predict_and_solve_with<O: LaneOps>(&mut self, o: O, load: &[f64x4], rhs: &mut [f64x4]) {
+    fn step_with<O: LaneOps, const ADVANCE: bool>(
+        &mut self,
+        o: O,
+        load: &[LaneVector],
+        x: &mut [LaneVector],
+    ) {
         let c: &[O::V] = bytemuck::cast_slice(&self.coefficients);
         let (a0, a1, a2, a3, a4, a5) = (c[0], c[1], c[2], c[3], c[4], c[5]);
-        let u: &[O::V] = bytemuck::cast_slice(&self.displacement);
-        let v: &[O::V] = bytemuck::cast_slice(&self.velocity);
-        let a: &[O::V] = bytemuck::cast_slice(&self.acceleration);
-        let mass_part: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.mass_part);
-        let damping_part: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.damping_part);
-        let state = u.iter().zip(v).zip(a);
-        for ((mp, dp), ((&u, &v), &a)) in
-            mass_part.iter_mut().zip(damping_part.iter_mut()).zip(state)
-        {
-            *mp = o.add(o.add(o.mul(a0, u), o.mul(a2, v)), o.mul(a3, a));
-            *dp = o.add(o.add(o.mul(a1, u), o.mul(a4, v)), o.mul(a5, a));
-        }
-        let rhs: &mut [O::V] = bytemuck::cast_slice_mut(rhs);
-        let load: &[O::V] = bytemuck::cast_slice(load);
-        self.band.mul_into(o, mass_part, damping_part, rhs);
-        for (r, &f) in rhs.iter_mut().zip(load) {
-            *r = o.add(*r, f);
-        }
-        self.band.solve_in_place(o, rhs);
-    }
-
-    /// [`NewmarkSystem::advance`] in every lane.
-    pub fn advance(&mut self, new_displacement: &[f64x4]) {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(avx) = Avx::detect() {
-            // SAFETY: the processor has AVX (`detect`).
-            return unsafe { self.advance_avx(avx, new_displacement) };
-        }
-        self.advance_with(Portable, new_displacement);
-    }
-
-    /// [`NewmarkLanes::advance`] compiled for AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    fn advance_avx(&mut self, avx: Avx, new_displacement: &[f64x4]) {
-        self.advance_with(avx, new_displacement);
-    }
-
-    #[inline(always)]
-    fn advance_with<O: LaneOps>(&mut self, o: O, new_displacement: &[f64x4]) {
-        let c: &[O::V] = bytemuck::cast_slice(&self.coefficients);
-        let (a0, a2, a3) = (c[0], c[2], c[3]);
         let dt: O::V = bytemuck::cast(self.time_step);
         let gamma: O::V = bytemuck::cast(self.gamma);
-        let one_minus_gamma = o.sub(bytemuck::cast(f64x4::splat(1.0)), gamma);
+        let one_minus_gamma = o.sub(bytemuck::cast(LaneVector::splat(1.0)), gamma);
         let u: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.displacement);
         let v: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.velocity);
         let a: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.acceleration);
-        let new: &[O::V] = bytemuck::cast_slice(new_displacement);
-        let state = u.iter_mut().zip(v.iter_mut()).zip(a.iter_mut());
-        for (((u, v), a), &u1) in state.zip(new) {
-            // As in NewmarkSystem::advance: a₁ = a₀(u₁ − u) − a₂v − a₃a, v += Δt((1 − γ)a + γa₁).
+        let inputs = Update::<O, ADVANCE> {
+            o,
+            coefficients: [a0, a1, a2, a3, a4, a5],
+            dt,
+            gamma,
+            one_minus_gamma,
+            u,
+            v,
+            a,
+        };
+        let x: &mut [O::V] = bytemuck::cast_slice_mut(x);
+        let load: &[O::V] = bytemuck::cast_slice(load);
+        self.band.product_and_solve(o, x, load, inputs);
+    }
+}
+
+/// The Newmark update of one row of the lanes and the inputs of its product, for
+/// [`LaneBand::product_and_solve`].
+struct Update<'a, O: LaneOps, const ADVANCE: bool> {
+    o: O,
+    coefficients: [O::V; 6],
+    dt: O::V,
+    gamma: O::V,
+    one_minus_gamma: O::V,
+    u: &'a mut [O::V],
+    v: &'a mut [O::V],
+    a: &'a mut [O::V],
+}
+
+impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for Update<'_, O, ADVANCE> {
+    #[inline(always)]
+    fn row(&mut self, j: usize, u1: O::V) -> (O::V, O::V) {
+        let o = self.o;
+        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
+        let (u, v, a) = (&mut self.u[j], &mut self.v[j], &mut self.a[j]);
+        if ADVANCE {
+            // As NewmarkSystem::advance: a₁ = a₀(u₁ − u) − a₂v − a₃a, v += Δt((1 − γ)a + γa₁).
             let acc = o.sub(
                 o.sub(o.mul(a0, o.sub(u1, *u)), o.mul(a2, *v)),
                 o.mul(a3, *a),
             );
             *v = o.add(
                 *v,
-                o.mul(dt, o.add(o.mul(one_minus_gamma, *a), o.mul(gamma, acc))),
+                o.mul(
+                    self.dt,
+                    o.add(o.mul(self.one_minus_gamma, *a), o.mul(self.gamma, acc)),
+                ),
             );
             *a = acc;
             *u = u1;
         }
+        // As NewmarkSystem::predict_into: the inputs of the product with M and C.
+        (
+            o.add(o.add(o.mul(a0, *u), o.mul(a2, *v)), o.mul(a3, *a)),
+            o.add(o.add(o.mul(a1, *u), o.mul(a4, *v)), o.mul(a5, *a)),
+        )
     }
 }
 
@@ -358,10 +411,12 @@ mod tests {
     use crate::assembly::RailModel;
     use crate::case::Case;
 
-    /// The portable and the AVX arithmetic of the lock-step kernel give the same bits (the
-    /// machine running the tests takes only one of them in the runs themselves).
+    /// The portable, the AVX and the AVX-512 arithmetic of the lock-step kernel give the same
+    /// bits. The machine running the tests compares those it has: on a processor without
+    /// AVX-512 (or AVX) the missing ones are skipped, and the runs themselves take only the
+    /// fastest one.
     #[test]
-    fn portable_and_wide_lock_step_kernels_agree_bit_for_bit() {
+    fn portable_and_vector_lock_step_kernels_agree_bit_for_bit() {
         let mut cases = [Case::reference(), Case::reference()];
         cases[1].rail.bending_stiffness *= 1.2;
         let rails: Vec<RailModel> = cases
@@ -379,25 +434,60 @@ mod tests {
                 NewmarkSystem::at_rest(s, settings[l % 2], u0).unwrap()
             })
             .collect();
-        let mut portable = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
-        let mut wide = portable.clone();
-        let n = portable.size();
-        let load: Vec<f64x4> = (0..n)
-            .map(|i| f64x4::from([1.0, -2.0, 0.5, 3.0].map(|x| x * (i as f64).cos())))
+        let start = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
+        let n = start.size();
+        let load: Vec<LaneVector> = (0..n)
+            .map(|i| {
+                LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
+                    (l as f64 - 2.5) * (i as f64).cos()
+                }))
+            })
             .collect();
-        let (mut a, mut b) = (vec![f64x4::ZERO; n], vec![f64x4::ZERO; n]);
-        for _ in 0..10 {
-            portable.predict_and_solve_with(Portable, &load, &mut a);
-            wide.predict_and_solve(&load, &mut b);
-            let (pa, pb): (&[u64], &[u64]) = (bytemuck::cast_slice(&a), bytemuck::cast_slice(&b));
-            assert_eq!(pa, pb);
-            portable.advance_with(Portable, &a);
-            wide.advance(&b);
+        // Ten steps with the arithmetic `o`: every right-hand side, then the final velocity.
+        #[inline(always)]
+        fn steps<O: LaneOps>(o: O, mut lanes: NewmarkLanes, load: &[LaneVector]) -> Vec<u64> {
+            let mut rhs = vec![LaneVector::ZERO; load.len()];
+            let mut bits = Vec::new();
+            lanes.step_with::<O, false>(o, load, &mut rhs);
+            for _ in 0..10 {
+                bits.extend_from_slice(bytemuck::cast_slice::<_, u64>(&rhs));
+                lanes.step_with::<O, true>(o, load, &mut rhs);
+            }
+            bits.extend_from_slice(bytemuck::cast_slice::<_, u64>(&lanes.velocity));
+            bits
         }
-        let (pa, pb): (&[u64], &[u64]) = (
-            bytemuck::cast_slice(&portable.velocity),
-            bytemuck::cast_slice(&wide.velocity),
-        );
-        assert_eq!(pa, pb);
+        let portable = steps(Portable, start.clone(), &load);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(avx) = Avx::detect() {
+                // SAFETY: the processor has AVX.
+                let avx = unsafe { avx_steps(avx, start.clone(), &load) };
+                assert_eq!(portable, avx, "AVX");
+            }
+            if let Some(avx512) = Avx512::detect() {
+                // SAFETY: the processor has AVX-512F.
+                let avx512 = unsafe { avx512_steps(avx512, start.clone(), &load) };
+                assert_eq!(portable, avx512, "AVX-512");
+            }
+            #[target_feature(enable = "avx")]
+            fn avx_steps(o: Avx, lanes: NewmarkLanes, load: &[LaneVector]) -> Vec<u64> {
+                steps(o, lanes, load)
+            }
+            #[target_feature(enable = "avx512f")]
+            fn avx512_steps(o: Avx512, lanes: NewmarkLanes, load: &[LaneVector]) -> Vec<u64> {
+                steps(o, lanes, load)
+            }
+        }
+        // And the public entry points take one of them.
+        let mut public = start;
+        let mut rhs = vec![LaneVector::ZERO; n];
+        let mut bits = Vec::new();
+        public.solve(&load, &mut rhs);
+        for _ in 0..10 {
+            bits.extend_from_slice(bytemuck::cast_slice::<_, u64>(&rhs));
+            public.advance_and_solve(&load, &mut rhs);
+        }
+        bits.extend_from_slice(bytemuck::cast_slice::<_, u64>(&public.velocity));
+        assert_eq!(portable, bits);
     }
 }

@@ -49,7 +49,7 @@ const LEGACY_FORMAT: u32 = 1;
 const CHECKSUM_MEMBER: &str = ",\"crc32\":\"";
 
 /// Jobs handed to one call of the evaluator (a group a batched kernel could advance together).
-pub const JOB_GROUP: usize = 4;
+pub const JOB_GROUP: usize = crate::simulation::LOCKSTEP_LANES;
 
 /// One slice of a study: the jobs `j` with `j mod count == index`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -432,15 +432,18 @@ pub fn shard_jobs(jobs: usize, shard: Shard) -> usize {
 
 /// How to run a batch.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct BatchOptions {
+pub struct BatchOptions<'a> {
     /// Continue an existing journal instead of refusing to touch it.
     pub resume: bool,
     /// Run only this slice.
     pub shard: Option<Shard>,
-    /// Jobs are handed out in groups of the same `job mod classes` (for a study: the same
-    /// speed, so that the runs of a lock-step group last equally long); 0 or 1: in job order.
-    /// Only the order of work changes, never a result.
-    pub classes: usize,
+    /// The cost of each job (for a study: its number of time steps, [`Study::job_costs`]):
+    /// jobs are handed out in increasing cost, so that the runs of a lock-step group last
+    /// about equally long; `None`: in job order. Only the order of work changes, never a
+    /// result.
+    ///
+    /// [`Study::job_costs`]: super::plan::Study::job_costs
+    pub costs: Option<&'a [f64]>,
 }
 
 /// Runs the jobs `0..jobs` of the study `spec` (those of `options.shard`), skipping those
@@ -452,7 +455,7 @@ pub fn run<F>(
     dir: &Path,
     spec: &serde_json::Value,
     jobs: usize,
-    options: BatchOptions,
+    options: BatchOptions<'_>,
     evaluate: F,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<JobRecord>, StudyError>
@@ -512,8 +515,8 @@ where
     let mut pending: Vec<usize> = (0..jobs)
         .filter(|&j| options.shard.is_none_or(|s| s.contains(j)) && !finished[j])
         .collect();
-    if options.classes > 1 {
-        pending.sort_by_key(|&j| (j % options.classes, j));
+    if let Some(costs) = options.costs {
+        pending.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
     }
     let total = done.len() + pending.len();
     progress(done.len(), total);
@@ -698,7 +701,7 @@ mod tests {
     /// A study of `jobs` fake jobs (job 3 fails) in `dir`.
     fn study(dir: &Path, jobs: usize, resume: bool) -> Result<Vec<JobRecord>, StudyError> {
         let options = BatchOptions {
-            classes: 0,
+            costs: None,
             resume,
             shard: None,
         };

@@ -237,6 +237,23 @@ impl Study {
         &self.samples[sample]
     }
 
+    /// The number of time steps of every job (0 where its case is invalid): what it costs.
+    /// The engine hands out jobs in this order, so that the runs of a lock-step group last
+    /// about equally long (a sample that changes the span length changes the run's length).
+    pub fn job_costs(&self) -> Vec<f64> {
+        use rayon::prelude::*;
+        let n_speeds = self.speeds().len();
+        (0..self.n_jobs())
+            .into_par_iter()
+            .map(|job| {
+                let (sample, speed) = (job / n_speeds, self.speeds()[job % n_speeds]);
+                self.space()
+                    .case(&self.tree, &self.values(sample))
+                    .map_or(0.0, |c| c.time_steps(speed))
+            })
+            .collect()
+    }
+
     /// Runs job `j`.
     pub fn evaluate(&self, job: usize) -> Result<SpeedSummary, String> {
         let mut one = self.evaluate_many(&[job]);

@@ -139,6 +139,7 @@ pub fn execute(
     let simulating_ns = AtomicU64::new(0);
     let fresh = AtomicUsize::new(0);
     let records = pool.install(|| {
+        let costs = study.job_costs();
         batch::run(
             &options.dir,
             &study.spec_json(),
@@ -146,7 +147,7 @@ pub fn execute(
             BatchOptions {
                 resume: options.resume,
                 shard: options.shard,
-                classes: study.speeds().len(),
+                costs: Some(&costs),
             },
             |jobs| {
                 let t = std::time::Instant::now();
