@@ -202,7 +202,7 @@ pub const LOCKSTEP_LANES: usize = crate::linalg::LANES;
 
 /// Simulates each `(case, speed_kmh)` of `runs`, several at a time in lock-step
 /// ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group): the results are those of
-/// [`run`] for each, bit for bit, in the order of `runs`, and cost less (about half per run on
+/// [`run`] for each, bit for bit, in the order of `runs`, and cost less (about 2.4 × less per run on
 /// the reference case, measured by `cargo bench --bench simulate -- study_runs_per_core`).
 /// Single-threaded, like [`run`]; a study parallelises over groups.
 pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
@@ -225,7 +225,7 @@ pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
             histories[group[0]] = Some(i.run(v, s, w));
             continue;
         }
-        // A short group fills its spare lanes with its first run (their results are dropped).
+        // A short group fills its spare lanes with its last run (their results are dropped).
         let lanes = std::array::from_fn(|l| request(group[l.min(group.len() - 1)]));
         for (&k, h) in group.iter().zip(Interaction::run_lockstep(lanes)) {
             histories[k] = Some(h);

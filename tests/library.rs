@@ -227,3 +227,22 @@ fn optimize_initial_is_checked_as_the_help_says_and_reaches_the_nn_ga() {
     };
     assert_eq!(iterations[0].surrogate.samples, 10);
 }
+
+/// `Case::time_steps`, the cost by which a study groups its runs, is the number of steps a run
+/// takes (its summary's `time_steps`), at several speeds and span lengths.
+#[test]
+fn time_steps_estimate_the_length_of_a_run() {
+    for (span, speed) in [(8.0, 120.0), (6.4, 90.0), (9.6, 150.0), (8.0, 250.0)] {
+        let mut tree = short_tree();
+        tree.set("line.span_length", toml::Value::Float(span))
+            .unwrap();
+        let case = tree.build().unwrap();
+        let run = rocs::simulation::run(&case, speed).unwrap();
+        let estimate = case.time_steps(speed);
+        assert!(
+            (estimate - run.summary.time_steps as f64).abs() <= 1.0,
+            "span {span} m, {speed} km/h: estimate {estimate}, run {}",
+            run.summary.time_steps
+        );
+    }
+}

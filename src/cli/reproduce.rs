@@ -15,8 +15,8 @@ report/index.md. A finished stage is skipped when run again with the same case; 
 Sobol stages resume from their journals. A folder holding another case's reproduction is \
 refused before any stage runs. --quick uses small samples (Sobol N = 32, 5 sweep steps, \
 optimisation budget 72): 1–2 minutes on 2 cores. The default (N = 1024, 9 steps, budget 160) \
-takes about 20 minutes on 2 cores (estimated from the study throughput: the Sobol stage's 46 080 \
-runs at about 25 runs/s per core)."
+takes about 15 minutes on 2 cores (estimated from the study throughput: the Sobol stage's 46 080 \
+runs at about 26–31 runs/s per core)."
 )]
 pub struct ReproduceArgs {
     #[command(flatten)]

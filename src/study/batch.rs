@@ -730,6 +730,42 @@ mod tests {
         e.to_string()
     }
 
+    /// With costs, the groups handed to the evaluator hold jobs of about equal cost, cheapest
+    /// first (ties in job order); the records still come back in job order.
+    #[test]
+    fn jobs_are_handed_out_in_increasing_cost() {
+        let dir = scratch("costs");
+        let jobs = 2 * JOB_GROUP + 3;
+        // Costs in an order unrelated to the job numbers: job j costs (5 j) mod jobs.
+        let costs: Vec<f64> = (0..jobs).map(|j| ((5 * j) % jobs) as f64).collect();
+        let seen = Mutex::new(Vec::new());
+        let options = BatchOptions {
+            costs: Some(&costs),
+            resume: false,
+            shard: None,
+        };
+        let records = run(
+            &dir,
+            &serde_json::json!({"fake": jobs}),
+            jobs,
+            options,
+            |group: &[usize]| {
+                seen.lock().unwrap().push(group.to_vec());
+                group.iter().map(|&j| Ok(summary(j))).collect()
+            },
+            &|_, _| {},
+        )
+        .unwrap();
+        let mut groups = seen.into_inner().unwrap();
+        groups.sort_by(|a, b| costs[a[0]].total_cmp(&costs[b[0]]));
+        let handed: Vec<f64> = groups.iter().flatten().map(|&j| costs[j]).collect();
+        let expected: Vec<f64> = (0..jobs).map(|c| c as f64).collect();
+        assert_eq!(handed, expected, "groups of consecutive costs");
+        assert!(groups.iter().all(|g| g.len() <= JOB_GROUP));
+        let order: Vec<usize> = records.iter().map(|r| r.job).collect();
+        assert_eq!(order, (0..jobs).collect::<Vec<_>>());
+    }
+
     #[test]
     fn records_carry_a_checksum_of_their_text() {
         let r = JobRecord {
