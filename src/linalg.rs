@@ -561,7 +561,7 @@ pub type LaneVector = wide::f64x8;
 /// that bandwidth, not by arithmetic: each matrix is therefore stored once (its lower band and
 /// diagonal; the upper band is read from the rows below, the same values since the matrices
 /// are symmetric), and the product, the forward substitution and whatever produces `x` and `z`
-/// (the Newmark update, see [`LaneBand::product_and_solve`]) run in one pass.
+/// (the Newmark update, see `LaneBand::product_and_solve`) run in one pass.
 ///
 /// Each lane performs exactly the operations, in the same order, of its own
 /// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
