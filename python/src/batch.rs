@@ -224,20 +224,27 @@ fn run_jobs(
         }));
     }
     let jobs = jobs.at_speed(speed_kmh).map_err(errors::case)?;
-    // Bad input is found before any simulation runs (building a case costs microseconds).
-    let checks = run_parallel(py, jobs.len(), threads, None, |i| jobs.case(i).err())?;
-    if let Some((row, err)) = checks
-        .into_iter()
-        .enumerate()
-        .find_map(|(i, e)| e.map(|e| (i, e)))
-    {
-        return Err(errors::CaseError::new_err(format!("row {row}: {err}")));
+    // Bad input is found before any simulation runs (building a case costs microseconds);
+    // the same pass gives each run's number of steps.
+    let checks = run_parallel(py, jobs.len(), threads, None, |i| {
+        jobs.case(i).map(|c| c.time_steps(speed_kmh))
+    })?;
+    let mut costs = Vec::with_capacity(checks.len());
+    for (row, check) in checks.into_iter().enumerate() {
+        match check {
+            Ok(cost) => costs.push(cost),
+            Err(err) => return Err(errors::CaseError::new_err(format!("row {row}: {err}"))),
+        }
     }
+    // Groups of about equal length run in lock-step (as a study hands them out: samples that
+    // change the span length change the length of the run); `order[k]` is the k-th job run.
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
     let lanes = simulation::LOCKSTEP_LANES;
-    let results = run_parallel_groups(py, jobs.len(), lanes, threads, progress, |rows| {
+    let in_order = run_parallel_groups(py, jobs.len(), lanes, threads, progress, |rows| {
         let cases: Result<Vec<(Case, f64)>, CaseError> = rows
             .clone()
-            .map(|i| Ok((jobs.case(i)?, speed_kmh)))
+            .map(|k| Ok((jobs.case(order[k])?, speed_kmh)))
             .collect();
         match cases {
             Err(e) => rows.map(|_| Err(e.to_string())).collect(),
@@ -250,6 +257,9 @@ fn run_jobs(
                 .collect(),
         }
     })?;
+    let mut by_job: Vec<_> = order.iter().copied().zip(in_order).collect();
+    by_job.sort_by_key(|(job, _)| *job);
+    let results: Vec<_> = by_job.into_iter().map(|(_, r)| r).collect();
     let failed: Vec<(usize, String)> = results
         .iter()
         .enumerate()
