@@ -220,14 +220,8 @@ pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
             let (case, v) = &runs[k];
             (interaction, v / 3.6, *settings, case.evaluation_window())
         };
-        if group.len() == 1 {
-            let (i, v, s, w) = request(group[0]);
-            histories[group[0]] = Some(i.run(v, s, w));
-            continue;
-        }
-        // A short group fills its spare lanes with its last run (their results are dropped).
-        let lanes = std::array::from_fn(|l| request(group[l.min(group.len() - 1)]));
-        for (&k, h) in group.iter().zip(Interaction::run_lockstep(lanes)) {
+        let requests: Vec<_> = group.iter().map(|&k| request(k)).collect();
+        for (&k, h) in group.iter().zip(Interaction::run_lockstep(&requests)) {
             histories[k] = Some(h);
         }
     }

@@ -11,7 +11,7 @@
 //!
 //! The cost per step is one full band solve of the rail, one local solve, and one fused
 //! band product `M p + C q` for the predictor; the pantograph's ≤ 4 DOFs are negligible.
-//! A study runs 4 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
+//! A study runs 8 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
 //! product, solve and corrector are one interleaved pass, each lane bit for bit its run alone,
 //! while steps 1–3 of each train (a `Train`) are the same code as a single run's.
 //!
@@ -365,19 +365,29 @@ impl Interaction {
         Ok(train.finish())
     }
 
-    /// Runs [`LANES`] trains, each on its own interaction with its own speed, Newmark settings
-    /// and uplift window, in lock-step (see [`NewmarkLanes`]); returns what
-    /// [`Interaction::run`] returns for each, bit for bit. The rails must have the same number
-    /// of unknowns and half-bandwidth 3; otherwise the trains run one after the other. The lanes may differ in everything else (matrices, pantographs, speed,
-    /// time step, length of the run): a lane that has finished or failed rides along idle
-    /// until the longest run ends.
+    /// Runs up to [`LANES`] trains, each on its own interaction with its own speed, Newmark
+    /// settings and uplift window, in lock-step (see [`NewmarkLanes`]); returns what
+    /// [`Interaction::run`] returns for each, bit for bit, in the order of `runs`.
+    ///
+    /// The lanes may differ in everything but the rail's number of unknowns (matrices,
+    /// pantographs, speed, time step, length of the run): a lane that has finished or failed
+    /// rides along idle until the longest run ends, and spare lanes (fewer runs than
+    /// [`LANES`]) carry a copy of the last rail and no train. The trains run one after the
+    /// other instead when the rails differ in size, or when there are too few of them for
+    /// lock-step to pay ([`NewmarkLanes::pays_for`]).
     pub fn run_lockstep(
-        runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); LANES],
-    ) -> [Result<History, SolveError>; LANES] {
-        let one_by_one = || runs.map(|(i, v, s, w)| i.run(v, s, w));
-        let rails: Result<Vec<NewmarkSystem<'_>>, SolveError> = runs
-            .iter()
-            .map(|(i, _, s, _)| NewmarkSystem::at_rest(&i.rail.structure, *s, i.standstill.clone()))
+        runs: &[(&Interaction, f64, NewmarkSettings, (f64, f64))],
+    ) -> Vec<Result<History, SolveError>> {
+        let one_by_one = || runs.iter().map(|&(i, v, s, w)| i.run(v, s, w)).collect();
+        if runs.len() > LANES || !NewmarkLanes::pays_for(runs.len()) {
+            return one_by_one();
+        }
+        let lane = |l: usize| runs[l.min(runs.len() - 1)];
+        let rails: Result<Vec<NewmarkSystem<'_>>, SolveError> = (0..LANES)
+            .map(|l| {
+                let (i, _, s, _) = lane(l);
+                NewmarkSystem::at_rest(&i.rail.structure, s, i.standstill.clone())
+            })
             .collect();
         let trains: Result<Vec<Train<'_>>, SolveError> = runs
             .iter()
@@ -391,10 +401,14 @@ impl Interaction {
         };
         let n = lanes.size();
         let gravity: Vec<LaneVector> = (0..n)
-            .map(|i| LaneVector::from(runs.map(|r| r.0.rail.structure.gravity_load[i])))
+            .map(|i| {
+                LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
+                    lane(l).0.rail.structure.gravity_load[i]
+                }))
+            })
             .collect();
         let mut rail_free = vec![LaneVector::ZERO; n];
-        let mut outcome: [Option<Result<(), SolveError>>; LANES] = std::array::from_fn(|_| None);
+        let mut outcome: Vec<Option<Result<(), SolveError>>> = runs.iter().map(|_| None).collect();
         let longest = trains.iter().map(|t| t.n_steps).max().unwrap_or(0);
         for step in 1..=longest {
             if step == 1 {
@@ -413,14 +427,14 @@ impl Interaction {
                 }
             }
         }
-        let mut trains = trains.into_iter();
-        outcome.map(|o| {
-            let train = trains.next().expect("one train per lane");
-            match o {
+        trains
+            .into_iter()
+            .zip(outcome)
+            .map(|(train, o)| match o {
                 Some(Err(e)) => Err(e),
                 _ => Ok(train.finish()),
-            }
-        })
+            })
+            .collect()
     }
 }
 
@@ -933,16 +947,21 @@ mod tests {
             ),
             (&interactions[4], 250.0 / 3.6, avg(5e-4).unwrap(), window),
         ];
-        let together = Interaction::run_lockstep(runs);
-        for ((i, v, s, w), got) in runs.into_iter().zip(together) {
-            match (i.run(v, s, w), got) {
-                (Ok(alone), Ok(got)) => assert_eq!(bits(&alone), bits(&got)),
-                (Err(alone), Err(got)) => assert_eq!(alone, got),
-                (alone, got) => panic!("alone {:?}, lock-step {:?}", alone.err(), got.err()),
+        // All lanes, and a short group (3 runs and 5 spare lanes; one by one on a processor
+        // where lock-step does not pay for 3).
+        for group in [&runs[..], &runs[1..4]] {
+            let together = Interaction::run_lockstep(group);
+            assert_eq!(together.len(), group.len());
+            for (&(i, v, s, w), got) in group.iter().zip(together) {
+                match (i.run(v, s, w), got) {
+                    (Ok(alone), Ok(got)) => assert_eq!(bits(&alone), bits(&got)),
+                    (Err(alone), Err(got)) => assert_eq!(alone, got),
+                    (alone, got) => panic!("alone {:?}, lock-step {:?}", alone.err(), got.err()),
+                }
             }
         }
         assert!(
-            Interaction::run_lockstep(runs)[3].is_err(),
+            Interaction::run_lockstep(&runs)[3].is_err(),
             "the last lane blows up"
         );
     }

@@ -278,6 +278,19 @@ impl NewmarkLanes {
         self.band.size()
     }
 
+    /// Whether `runs` runs in lock-step cost less than one after the other. A lock-step step
+    /// costs all [`LANES`] lanes whatever number of them is used: measured on the reference
+    /// rail (`cargo bench --bench simulate -- rail_step_per_run`), 12.4 µs with AVX-512 and
+    /// 18.6 µs with AVX for 8 lanes, 5.4 µs for a run alone, plus about 0.5 µs per run for its
+    /// own contact step either way: lock-step pays from 3 runs with AVX-512, else from 4.
+    pub fn pays_for(runs: usize) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if Avx512::detect().is_some() {
+            return runs >= 3;
+        }
+        runs >= 4
+    }
+
     /// The first step from the current state: [`NewmarkSystem::predict_into`] then
     /// [`NewmarkSystem::solve_in_place`] in every lane; `x` (its input ignored) receives
     /// `K̂⁻¹ r̂` of each lane.
