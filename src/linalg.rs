@@ -1031,6 +1031,55 @@ mod tests {
         }
     }
 
+    /// Chains solved side by side give, each, the bits of the chain solved alone (and so the
+    /// full solve to rounding, as above), with different starts, widths and stopping rows.
+    #[test]
+    fn local_solves_side_by_side_equal_each_alone() {
+        let mut a = BandMatrix::zeros(300, 3);
+        for i in 0..300 {
+            a.add(i, i, 40.0 + (i % 7) as f64);
+            for k in i.saturating_sub(3)..i {
+                a.add(i, k, -1.0 - 0.1 * (k % 3) as f64);
+            }
+        }
+        let f = a.factorize().unwrap();
+        let loads = [(150, [1.0, 0.5]), (2, [0.3, -1.0]), (296, [2.0, 0.7])];
+        let alone: Vec<(Vec<f64>, std::ops::Range<usize>)> = loads
+            .iter()
+            .map(|&(at, w)| {
+                let mut x = vec![0.0; 300];
+                x[at..at + 2].copy_from_slice(&w);
+                let mut full = x.clone();
+                f.solve_in_place(&mut full);
+                let support = f.solve_local_in_place(&mut x, at..at + 2);
+                for i in 0..300 {
+                    assert!((x[i] - full[i]).abs() <= 1e-14 * full[at].abs(), "row {i}");
+                }
+                (x, support)
+            })
+            .collect();
+        let mut xs: Vec<Vec<f64>> = loads
+            .iter()
+            .map(|&(at, w)| {
+                let mut x = vec![0.0; 300];
+                x[at..at + 2].copy_from_slice(&w);
+                x
+            })
+            .collect();
+        let [x0, x1, x2] = &mut xs[..] else {
+            unreachable!()
+        };
+        let supports = f.solve_local_many(
+            [x0.as_mut_slice(), x1.as_mut_slice(), x2.as_mut_slice()],
+            loads.map(|(at, _)| at..at + 2),
+        );
+        for (r, (x, support)) in alone.iter().enumerate() {
+            assert_eq!(&supports[r], support, "chain {r}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&xs[r]), bits(x), "chain {r}");
+        }
+    }
+
     #[test]
     fn singular_matrix_is_reported_with_its_equation() {
         let mut a = BandMatrix::zeros(3, 1);

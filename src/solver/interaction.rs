@@ -453,7 +453,7 @@ struct Train<'a> {
     uplift_eqs: Vec<(usize, f64)>,
     max_uplift: f64,
     history: History,
-    at: [([Option<usize>; 4], [f64; 4]); MAX_PANTOGRAPHS],
+    at: [Interpolation; MAX_PANTOGRAPHS],
     positions: [f64; MAX_PANTOGRAPHS],
     forces: [f64; MAX_PANTOGRAPHS],
 }

@@ -181,18 +181,9 @@ impl<'s> NewmarkSystem<'s> {
         self.effective.solve_pair_in_place(x, y);
     }
 
-    /// Solves `K̂ x = rhs` in place for a right-hand side that is zero outside `nonzero`; returns
-    /// the rows where the solution is not negligible (see [`BandLdlt::solve_local_in_place`]).
-    pub fn solve_local_in_place(
-        &self,
-        rhs: &mut [f64],
-        nonzero: std::ops::Range<usize>,
-    ) -> std::ops::Range<usize> {
-        self.effective.solve_local_in_place(rhs, nonzero)
-    }
-
-    /// [`NewmarkSystem::solve_local_in_place`] for `R` right-hand sides at once (see
-    /// [`BandLdlt::solve_local_many`]).
+    /// Solves `K̂ x = rhs` in place for `R` right-hand sides, each zero outside its rows
+    /// `nonzero[r]`; returns the rows where each solution is not negligible (see
+    /// [`BandLdlt::solve_local_in_place`] and [`BandLdlt::solve_local_many`]).
     pub fn solve_local_many<const R: usize>(
         &self,
         rhs: [&mut [f64]; R],
