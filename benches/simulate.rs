@@ -75,7 +75,7 @@ fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
     let mut sorted: Vec<usize> = (0..jobs).collect();
     match order {
         "by_speed" => sorted.sort_by_key(|&j| (j % 3, j)),
-        _ => sorted.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b))),
+        _ => rocs::study::batch::sort_by_cost(&mut sorted, &costs),
     }
     bencher
         .counter(divan::counter::ItemsCount::new(jobs))

@@ -239,7 +239,7 @@ fn run_jobs(
     // Groups of about equal length run in lock-step (as a study hands them out: samples that
     // change the span length change the length of the run); `order[k]` is the k-th job run.
     let mut order: Vec<usize> = (0..jobs.len()).collect();
-    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+    rocs::study::batch::sort_by_cost(&mut order, &costs);
     let lanes = simulation::LOCKSTEP_LANES;
     let in_order = run_parallel_groups(py, jobs.len(), lanes, threads, progress, |rows| {
         let cases: Result<Vec<(Case, f64)>, CaseError> = rows

@@ -446,6 +446,12 @@ pub struct BatchOptions<'a> {
     pub costs: Option<&'a [f64]>,
 }
 
+/// Sorts `jobs` by `costs[job]`, ties in job order: the order in which a study hands out its
+/// jobs (see [`BatchOptions::costs`]).
+pub fn sort_by_cost(jobs: &mut [usize], costs: &[f64]) {
+    jobs.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+}
+
 /// Runs the jobs `0..jobs` of the study `spec` (those of `options.shard`), skipping those
 /// already in the journal, and returns all records of the slice sorted by job.
 ///
@@ -516,7 +522,7 @@ where
         .filter(|&j| options.shard.is_none_or(|s| s.contains(j)) && !finished[j])
         .collect();
     if let Some(costs) = options.costs {
-        pending.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+        sort_by_cost(&mut pending, costs);
     }
     let total = done.len() + pending.len();
     progress(done.len(), total);
