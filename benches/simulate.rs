@@ -101,6 +101,23 @@ fn reference_run_120_kmh(bencher: divan::Bencher) {
     });
 }
 
+/// The reference run with `interior_deflection = "static"` and 8 elements per span (1 m),
+/// converged like the default's 10 (docs/model.md, "Inside an element"): 482 unknowns instead
+/// of 602.
+#[divan::bench]
+fn static_interior_8_elements_run_120_kmh(bencher: divan::Bencher) {
+    let mut tree = CaseTree::reference();
+    tree.set_assignment("line.elements_per_span=8").unwrap();
+    tree.set_assignment("line.interior_deflection=static")
+        .unwrap();
+    let case = tree.build().unwrap();
+    bencher.bench(|| {
+        simulation::run(divan::black_box(&case), 120.0)
+            .unwrap()
+            .summary
+    });
+}
+
 /// Assembly of M, C, K and the standstill equilibrium.
 #[divan::bench]
 fn assembly_and_statics() -> Interaction {

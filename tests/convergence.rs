@@ -153,6 +153,46 @@ fn default_discretisation_is_within_half_a_percent_on_the_example_lines() {
     });
 }
 
+/// `line.interior_deflection = "static"` (docs/model.md, "Inside an element") lets 1 m
+/// elements (8 per 8 m span) converge: within 0.5 % of the fine reference (Δt/10, 32 elements
+/// per span) at 40–250 km/h, where the interpolation alone is more than 1 % off at 40 km/h
+/// (the rail between nodes seen too stiff, at an element-passing frequency in the band).
+#[test]
+fn static_interior_deflection_makes_one_metre_elements_converge_from_40_to_250_kmh() {
+    let with = |interior: &str, time_step: f64, per: usize| {
+        case(&[
+            format!("simulation.time_step={time_step:e}"),
+            format!("line.elements_per_span={per}"),
+            format!("line.interior_deflection={interior}"),
+        ])
+    };
+    let speeds = [40.0, 90.0, 150.0, 250.0];
+    let worst: Vec<(f64, f64, f64)> = speeds
+        .par_iter()
+        .map(|&v| {
+            let dt = case(&[]).time_step(v);
+            let fine = summary(&with("static", dt / 10.0, 32), v);
+            let sigma = fine.statistics.std;
+            let worst = |interior: &str| {
+                let coarse = summary(&with(interior, dt, 8), v);
+                statistics(&coarse)
+                    .into_iter()
+                    .zip(statistics(&fine))
+                    .map(|((name, c), (_, f))| change(name, c, f, sigma))
+                    .fold(0.0, f64::max)
+            };
+            (v, worst("static"), worst("interpolated"))
+        })
+        .collect();
+    eprintln!("(speed, worst change static, interpolated) with 8 elements per span: {worst:?}");
+    for &(v, with_interior, without) in &worst {
+        assert!(with_interior < 5e-3, "{v} km/h: {with_interior}");
+        if v == 40.0 {
+            assert!(without > 1e-2, "{v} km/h: interpolated only {without}");
+        }
+    }
+}
+
 #[test]
 fn the_paper_discretisation_is_not_converged_at_90_kmh_and_the_check_says_so() {
     // The counter-example of issue 12: Δt = 1 ms, 8 elements per span at 90 km/h moves σ by

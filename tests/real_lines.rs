@@ -66,6 +66,54 @@ fn pinned_and_clamped_ends_give_the_closed_form_sag_of_a_single_span() {
 }
 
 #[test]
+fn inside_an_element_the_static_interior_deflection_makes_a_pinned_span_exact() {
+    // One 8 m pinned Timoshenko span in 3 elements, its weight and a 1 kN upward force at
+    // a = 3.7 m (inside the middle element). Closed forms of the simply supported beam
+    // (b = L − a, x ≤ a; mirrored for x ≥ a):
+    // w_P = P b x (L² − b² − x²)/(6 EI L) + P b x/(κGA L),
+    // w_q = q x (L³ − 2 L x² + x³)/(24 EI) + q x (L − x)/(2 κGA).
+    let (l, a, p) = (8.0_f64, 3.7, 1000.0);
+    let q = -RHO_A * GRAVITY;
+    let built = |interior: &str| {
+        single_span(
+            "pinned",
+            &[
+                "rail.beam=timoshenko",
+                "line.elements_per_span=3",
+                &format!("line.interior_deflection={interior}"),
+            ],
+        )
+    };
+    let kga = built("static").rail.shear_stiffness;
+    let exact = |x: f64| {
+        let (b, xs) = if x <= a { (l - a, x) } else { (a, l - x) };
+        let point =
+            p * b * xs * (l * l - b * b - xs * xs) / (6.0 * EI * l) + p * b * xs / (kga * l);
+        let weight = q * x * (l.powi(3) - 2.0 * l * x * x + x.powi(3)) / (24.0 * EI)
+            + q * x * (l - x) / (2.0 * kga);
+        point + weight
+    };
+    let deflection = |interior: &str, x: f64| {
+        let model = RailModel::vertical_from_case(&built(interior)).unwrap();
+        let mut load = model.structure.gravity_load.clone();
+        model.add_point_load(a, p, &mut load);
+        let u = statics::displacement(&model.structure, &load).unwrap();
+        model.static_displacement_at(x, &u, true, &[(a, p)])
+    };
+    for x in [1.0, 2.0, a, 4.9, 6.5] {
+        let (with, without, e) = (
+            deflection("static", x),
+            deflection("interpolated", x),
+            exact(x),
+        );
+        eprintln!("x = {x} m: static {with:.9e}, interpolated {without:.9e}, exact {e:.9e} m");
+        assert!(relative(with, e) < 1e-10, "x = {x}: {with} vs {e}");
+        // Without it the interpolation misses the element's own bending (the test can fail).
+        assert!(relative(without, e) > 1e-4, "x = {x}: {without} vs {e}");
+    }
+}
+
+#[test]
 fn a_point_mass_at_mid_span_sags_by_the_closed_form_and_vibrates_at_the_exact_frequency() {
     let l: f64 = 8.0;
     let m = 25.0;
@@ -543,38 +591,42 @@ fn a_harmonic_irregularity_on_a_rigid_rail_gives_the_chain_frequency_response() 
 fn the_mean_static_force_reference_makes_the_window_mean_equal_the_static_force() {
     // The window mean of the quasi-static force, by composite Simpson over 2 cm steps
     // (independent of rocs' Gauss rule), equals F₀ to 1e-9 relative; the standstill force at
-    // x = 0 then differs from F₀.
-    let c = case(&[
-        "line.n_spans=12",
-        "evaluation.first_span=4",
-        "evaluation.last_span=9",
-        "pantograph.static_force_reference=mean",
-        "rail.point_masses=[{ mass = 3.0, every = 12.0, offset = 5.0 }]",
-    ]);
-    let interaction = Interaction::new(&c).unwrap();
-    let (a, b) = c.evaluation_window();
-    let n = 2400; // even
-    let step = (b - a) / n as f64;
-    let mut sum = 0.0;
-    for i in 0..=n {
-        let w = if i == 0 || i == n {
-            1.0
-        } else if i % 2 == 1 {
-            4.0
-        } else {
-            2.0
-        };
-        sum += w * interaction
-            .static_contact_force(a + i as f64 * step)
-            .unwrap();
+    // x = 0 then differs from F₀. Also with the static interior deflection, whose compliance
+    // and sag inside the elements enter the pre-load's formula.
+    for interior in ["interpolated", "static"] {
+        let c = case(&[
+            "line.n_spans=12",
+            "evaluation.first_span=4",
+            "evaluation.last_span=9",
+            "pantograph.static_force_reference=mean",
+            "rail.point_masses=[{ mass = 3.0, every = 12.0, offset = 5.0 }]",
+            &format!("line.interior_deflection={interior}"),
+        ]);
+        let interaction = Interaction::new(&c).unwrap();
+        let (a, b) = c.evaluation_window();
+        let n = 2400; // even
+        let step = (b - a) / n as f64;
+        let mut sum = 0.0;
+        for i in 0..=n {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            sum += w * interaction
+                .static_contact_force(a + i as f64 * step)
+                .unwrap();
+        }
+        let mean = sum * step / 3.0 / (b - a);
+        let standstill = interaction.contact().static_force;
+        eprintln!(
+            "mean reference ({interior}): window mean {mean:.10} N (target 110), standstill force {standstill:.4} N"
+        );
+        assert!(relative(mean, 110.0) < 1e-9, "{interior}: {mean}");
+        assert!((standstill - 110.0).abs() > 0.1, "{standstill}");
     }
-    let mean = sum * step / 3.0 / (b - a);
-    let standstill = interaction.contact().static_force;
-    eprintln!(
-        "mean reference: window mean {mean:.10} N (target 110), standstill force {standstill:.4} N"
-    );
-    assert!(relative(mean, 110.0) < 1e-9, "{mean}");
-    assert!((standstill - 110.0).abs() > 0.1, "{standstill}");
 }
 
 #[test]
@@ -737,6 +789,7 @@ fn bad_real_line_input_names_the_field_value_and_what_is_allowed() {
         (vec!["rail.segments=[{ from = 10.0, to = 5.0 }]"], "`rail.segments[0].to` = 5: must be > from"),
         (vec!["line.span_lengths=[8.0, -1.0]"], "`line.span_lengths[1]` = -1: must be > 0"),
         (vec!["line.ends=loose"], "`line.ends` = \"loose\": must be one of support, pinned, clamped, free"),
+        (vec!["line.interior_deflection=exact"], "`line.interior_deflection` = \"exact\": must be one of static, interpolated"),
         (vec!["rail.point_masses=[{ mas = 2.0, x = 3.0 }]"], "unknown key `rail.point_masses[0].mas`; allowed here: mass, x, every, offset, until"),
         (vec!["pantograph.static_force_reference=average"], "`pantograph.static_force_reference` = \"average\": must be one of standstill, mean"),
         (vec!["evaluation.filter=acausal"], "`evaluation.filter` = \"acausal\": must be one of zero-phase, causal"),
@@ -971,6 +1024,21 @@ fn simulate_writes_per_pantograph_statistics_and_columns() {
 /// two computations converge to the same solution.
 #[test]
 fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
+    two_pantographs_against_runge_kutta("interpolated");
+}
+
+/// With `interior_deflection = "static"` the contact point deflects by the Hermite
+/// interpolation plus the clamped–clamped element's deflection under the contact force and the
+/// rail's weight; the monolithic system here writes it from the Euler–Bernoulli closed forms
+/// `a³b³/(3 EI l³)` and `q a² b²/(24 EI)` (massless, so the penalty law is solved for `f` at
+/// every evaluation).
+#[test]
+fn with_the_static_interior_deflection_two_pantographs_match_a_monolithic_integration() {
+    two_pantographs_against_runge_kutta("static");
+}
+
+fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
+    let interior = format!("line.interior_deflection={interior_deflection}");
     let sets = [
         "line.n_spans=6",
         "line.elements_per_span=8",
@@ -978,6 +1046,8 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         "evaluation.from_m=20.0",
         "evaluation.to_m=28.0",
         "pantograph.trailing=[{ distance = 16.0 }]",
+        "pantograph.static_force=110.0",
+        interior.as_str(),
     ];
     let (kmh, distance) = (100.0, 16.0);
     let v = kmh / 3.6;
@@ -1017,9 +1087,27 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         model.add_point_load(x, f0, &mut standstill_load);
     }
     let u0 = statics::displacement(s, &standstill_load).unwrap();
+    let with_interior = interior_deflection == "static";
+    // (compliance [m/N], sag [m]) inside the element at x, from the closed forms.
+    let inside = |x: f64| {
+        if !with_interior {
+            return (0.0, 0.0);
+        }
+        let (e, xi) = model.mesh.locate(x);
+        let l = model.mesh.elements[e].length;
+        let (a, b) = (xi * l, (1.0 - xi) * l);
+        let q = -RHO_A * GRAVITY;
+        (
+            a.powi(3) * b.powi(3) / (3.0 * EI * l.powi(3)),
+            q * a * a * b * b / (24.0 * EI),
+        )
+    };
     let w0: Vec<f64> = starts
         .iter()
-        .map(|&x| model.displacement_at(x, &u0))
+        .map(|&x| {
+            let (g, sag) = inside(x);
+            model.displacement_at(x, &u0) + sag + g * f0
+        })
         .collect();
     let (pm, pk, pc) = (
         c.pantograph.masses.clone(),
@@ -1030,8 +1118,10 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         let u = &y[..n];
         std::array::from_fn(|k| {
             let z1 = y[2 * n + 6 * k];
-            let w = model.displacement_at(starts[k] + v * t, u);
-            (f0 + kc * (z1 - (w - w0[k]))).max(0.0)
+            let x = starts[k] + v * t;
+            let (g, sag) = inside(x);
+            let w = model.displacement_at(x, u) + sag;
+            ((f0 + kc * (z1 - (w - w0[k]))) / (1.0 + kc * g)).max(0.0)
         })
     };
     let derivative = |t: f64, y: &[f64], dy: &mut [f64]| {
@@ -1129,8 +1219,9 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
         .map(|r| (r[0] - f0).abs().max((r[1] - f0).abs()))
         .fold(0.0, f64::max);
     eprintln!(
-        "two pantographs, 100 km/h: largest force difference to RK4 {fine:.2e} N at Δt = 0.1 ms, \
-         {coarse:.2e} N at 0.2 ms (ratio {:.2}); largest deviation from F₀ {swing:.1} N",
+        "two pantographs, 100 km/h, {interior_deflection}: largest force difference to RK4 \
+         {fine:.2e} N at Δt = 0.1 ms, {coarse:.2e} N at 0.2 ms (ratio {:.2}); largest deviation \
+         from F₀ {swing:.1} N",
         coarse / fine
     );
     assert!(swing > 5.0, "the forces do vary ({swing} N)");

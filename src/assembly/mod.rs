@@ -9,11 +9,12 @@ pub mod element;
 pub mod global;
 
 use crate::case::{
-    BeamTheory, Case, Installation, LineEnds, Pantograph, Rail, RayleighDamping, Support, GRAVITY,
+    BeamTheory, Case, Installation, InteriorDeflection, LineEnds, Pantograph, Rail,
+    RayleighDamping, Support, GRAVITY,
 };
 use crate::linalg::{BandMatrix, LinalgError};
 use crate::mesh::{Dof, DofMap, RailMesh};
-use element::beam::{self, BeamSection};
+use element::beam::{self, BeamSection, ElementInterior};
 
 /// Mass, damping and stiffness matrices of a linear structure, and its gravity load.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,6 +41,23 @@ pub struct RailModel {
     pub section: BeamSection,
     /// The matrices.
     pub structure: Structure,
+    /// Per element, its static deflection with the nodes held, added to the interpolation at a
+    /// point inside it (`line.interior_deflection = "static"`); empty: interpolation only.
+    pub interiors: Vec<ElementInterior>,
+}
+
+/// Where a point of the rail lies in its element, and the static deflection there that the
+/// nodal interpolation misses (zero at nodes, and with `interior_deflection = "interpolated"`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Interior {
+    /// Element index.
+    pub element: usize,
+    /// Position in it, `ξ ∈ [0, 1]`.
+    pub xi: f64,
+    /// Deflection per unit upward force at the point [m/N].
+    pub compliance: f64,
+    /// Deflection under the rail's weight \[m\].
+    pub sag: f64,
 }
 
 impl RailModel {
@@ -114,6 +132,9 @@ impl RailModel {
         );
         if !case.installation.is_plain() {
             model.install_supports(&supports, &case.installation)?;
+        }
+        if case.line.interior_deflection == InteriorDeflection::Interpolated {
+            model.interiors.clear();
         }
         Ok(model)
     }
@@ -245,6 +266,7 @@ impl RailModel {
         let mut discrete_damping = BandMatrix::zeros(n, b);
         let mut gravity_load = vec![0.0; n];
         let g = if gravity { GRAVITY } else { 0.0 };
+        let mut interiors = Vec::with_capacity(mesh.elements.len());
         for e in &mesh.elements {
             let eqs = dofs.beam_equations(e);
             let section = if rail.segments.is_empty() {
@@ -259,6 +281,12 @@ impl RailModel {
                 &eqs,
                 &beam::uniform_load(-section.mass_per_length * g, e.length),
             );
+            interiors.push(ElementInterior {
+                length: e.length,
+                bending_stiffness: section.bending_stiffness,
+                shear_stiffness: section.shear_stiffness,
+                load_per_length: -section.mass_per_length * g,
+            });
         }
         for p in &rail.point_masses {
             // Consistent: m N Nᵀ with the Hermite functions at x, i.e. m on the vertical DOF
@@ -293,19 +321,59 @@ impl RailModel {
                 stiffness: k,
                 gravity_load,
             },
+            interiors,
         }
     }
 
     /// Equations and Hermite weights of the vertical displacement at `x`:
     /// `w(x) = Σ weights[i] · u[equations[i]]` (restrained DOFs have weight on `None`).
     pub fn interpolation(&self, x: f64) -> ([Option<usize>; 4], [f64; 4]) {
+        self.point(x).0
+    }
+
+    /// [`RailModel::interpolation`] at `x` and the [`Interior`] deflection there.
+    pub fn point(&self, x: f64) -> (([Option<usize>; 4], [f64; 4]), Interior) {
         let (e, xi) = self.mesh.locate(x);
         let el = &self.mesh.elements[e];
         let eqs = self.dofs.beam_equations(el);
-        (
-            [eqs[1], eqs[2], eqs[4], eqs[5]],
-            beam::hermite(xi, el.length),
-        )
+        let (weights, compliance, sag) = match self.interiors.get(e) {
+            Some(i) => (i.shape(xi), i.green(xi, xi), i.sag(xi)),
+            None => (beam::hermite(xi, el.length), 0.0, 0.0),
+        };
+        let interior = Interior {
+            element: e,
+            xi,
+            compliance,
+            sag,
+        };
+        (([eqs[1], eqs[2], eqs[4], eqs[5]], weights), interior)
+    }
+
+    /// Interior deflection at `a` per unit upward force at `b` [m/N]: zero unless both are in
+    /// the same element (then `a.compliance` when they coincide).
+    pub fn interior_cross(&self, a: &Interior, b: &Interior) -> f64 {
+        match self.interiors.get(a.element) {
+            Some(i) if a.element == b.element => i.green(a.xi, b.xi),
+            _ => 0.0,
+        }
+    }
+
+    /// Vertical displacement at `x` in a static solution `u` of the rail under its constant
+    /// loads and the upward point `forces` `(x [m], force [N])`: the interpolation of `u` plus
+    /// the [`Interior`] deflection (its sag only with `weight`) \[m\].
+    pub fn static_displacement_at(
+        &self,
+        x: f64,
+        u: &[f64],
+        weight: bool,
+        forces: &[(f64, f64)],
+    ) -> f64 {
+        let ((eqs, weights), at) = self.point(x);
+        let interior: f64 = forces
+            .iter()
+            .map(|&(xf, f)| f * self.interior_cross(&at, &self.point(xf).1))
+            .sum();
+        gather(&eqs, &weights, u) + if weight { at.sag } else { 0.0 } + interior
     }
 
     /// Vertical displacement at `x` of the displacement vector `u` \[m\].

@@ -27,6 +27,14 @@ pub(super) struct LineFile {
     pub elements_per_span: i64,
     pub span_lengths: Vec<f64>,
     pub ends: EndsFile,
+    pub interior_deflection: InteriorFile,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum InteriorFile {
+    Static,
+    Interpolated,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]

@@ -56,6 +56,19 @@ pub struct Line {
     pub span_lengths: Vec<f64>,
     /// End conditions of the rail.
     pub ends: LineEnds,
+    /// How a point inside an element deflects.
+    pub interior_deflection: InteriorDeflection,
+}
+
+/// How the rail's deflection at a point inside an element (the contact point) is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InteriorDeflection {
+    /// The Hermite interpolation of the nodes plus the element's static deflection with its
+    /// nodes held, under the contact forces and its weight: exact in statics on any mesh.
+    Static,
+    /// The Hermite interpolation of the nodes only (the paper's finite elements).
+    Interpolated,
 }
 
 /// End conditions of the rail (the same at both ends).
@@ -88,6 +101,7 @@ impl Line {
             elements_per_span,
             span_lengths: vec![span_length; n_spans],
             ends: LineEnds::Support,
+            interior_deflection: InteriorDeflection::Static,
         }
     }
 
@@ -859,6 +873,7 @@ impl CaseTree {
 const CHOICES: &[(&str, &[&str])] = &[
     ("rail.beam", &["timoshenko", "euler-bernoulli"]),
     ("line.ends", &["support", "pinned", "clamped", "free"]),
+    ("line.interior_deflection", &["static", "interpolated"]),
     (
         "supports.model",
         &["cantilever_rod", "axial_rod", "explicit"],

@@ -4,12 +4,12 @@
 //! Kept apart from the validation of the paper's case so that each stays short.
 
 use super::file::{
-    EndsFile, EvaluationFile, HeightDistributionFile, InstallationFile, IrregularityFile, LineFile,
-    PointMassFile, SegmentFile, SupportsFile, TrailingFile,
+    EndsFile, EvaluationFile, HeightDistributionFile, InstallationFile, InteriorFile,
+    IrregularityFile, LineFile, PointMassFile, SegmentFile, SupportsFile, TrailingFile,
 };
 use super::{
-    each, finite, non_negative, positive, within, CaseError, Installation, Irregularity, Line,
-    LineEnds, Pantograph, PointMass, Rail, RailSegment,
+    each, finite, non_negative, positive, within, CaseError, Installation, InteriorDeflection,
+    Irregularity, Line, LineEnds, Pantograph, PointMass, Rail, RailSegment,
 };
 use rand::{Rng, SeedableRng};
 
@@ -28,11 +28,16 @@ pub(super) fn line(f: &LineFile) -> Result<Line, CaseError> {
         EndsFile::Clamped => LineEnds::Clamped,
         EndsFile::Free => LineEnds::Free,
     };
+    let interior_deflection = match f.interior_deflection {
+        InteriorFile::Static => InteriorDeflection::Static,
+        InteriorFile::Interpolated => InteriorDeflection::Interpolated,
+    };
     let line = if f.span_lengths.is_empty() {
         let span_length = positive("line.span_length", f.span_length)?;
         let n_spans = within("line.n_spans", f.n_spans, 1, 10_000)?;
         Line {
             ends,
+            interior_deflection,
             ..Line::uniform(span_length, n_spans, elements_per_span)
         }
     } else {
@@ -50,6 +55,7 @@ pub(super) fn line(f: &LineFile) -> Result<Line, CaseError> {
             elements_per_span,
             span_lengths: lengths,
             ends,
+            interior_deflection,
         }
     };
     if line.n_spans * line.elements_per_span > 200_000 {

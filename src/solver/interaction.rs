@@ -30,7 +30,7 @@
 use super::contact::PenaltyContact;
 use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
 use super::{statics, SolveError};
-use crate::assembly::{gather, pantograph_structure, scatter, RailModel, Structure};
+use crate::assembly::{gather, pantograph_structure, scatter, Interior, RailModel, Structure};
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
 use crate::linalg::{LaneVector, LANES};
 use crate::mesh::Dof;
@@ -173,16 +173,18 @@ impl Interaction {
             scatter(&eqs, &weights, force, &mut load);
         }
         let standstill = statics::displacement(&rail.structure, &load)?;
+        let preloads: Vec<(f64, f64)> = pantographs.iter().map(|&(_, f, x)| (x, f)).collect();
         let collectors = pantographs
             .into_iter()
             .map(|(structure, static_force, start)| {
-                let (eqs, weights) = rail.interpolation(start);
+                let reference_displacement =
+                    rail.static_displacement_at(start, &standstill, true, &preloads);
                 Collector {
                     structure,
                     contact: PenaltyContact {
                         stiffness: contact_stiffness,
                         static_force,
-                        reference_displacement: gather(&eqs, &weights, &standstill),
+                        reference_displacement,
                     },
                     start,
                     surface_reference: irregularity.height(start),
@@ -217,7 +219,7 @@ impl Interaction {
     /// its contact referenced to its start point \[N\].
     pub fn static_contact_force_of(&self, c: &Collector, x: f64) -> Result<f64, SolveError> {
         let rail = &self.rail.structure;
-        let (eqs, weights) = self.rail.interpolation(x);
+        let ((eqs, weights), interior) = self.rail.point(x);
         let gravity = statics::displacement(rail, &rail.gravity_load)?;
         let mut unit = vec![0.0; gravity.len()];
         scatter(&eqs, &weights, 1.0, &mut unit);
@@ -226,9 +228,10 @@ impl Interaction {
         // Panhead under F₀ alone rises by F₀·h from its standstill position (where it carries F₀).
         Ok(c.contact.solve_condensed(
             c.contact.static_force * panhead_unit,
-            gather(&eqs, &weights, &gravity) + self.irregularity.height(x) - c.surface_reference,
+            gather(&eqs, &weights, &gravity) + interior.sag + self.irregularity.height(x)
+                - c.surface_reference,
             panhead_unit,
-            gather(&eqs, &weights, &unit),
+            gather(&eqs, &weights, &unit) + interior.compliance,
         ))
     }
 
@@ -257,16 +260,16 @@ impl Interaction {
         let kc = c.contact.stiffness;
         let h = panhead_static_compliance(&c.structure)?;
         let compliance = |x: f64| {
-            let (eqs, weights) = rail.interpolation(x);
+            let ((eqs, weights), interior) = rail.point(x);
             let mut s = vec![0.0; n];
             scatter(&eqs, &weights, 1.0, &mut s);
             factor.solve_in_place(&mut s);
-            gather(&eqs, &weights, &s)
+            gather(&eqs, &weights, &s) + interior.compliance
         };
         let x0 = c.start;
         let (g0, wg0, r0) = (
             compliance(x0),
-            rail.displacement_at(x0, &wg),
+            rail.static_displacement_at(x0, &wg, true, &[]),
             self.irregularity.height(x0),
         );
         let (a_num, mesh) = (1.0 + kc * h + kc * g0, &rail.mesh);
@@ -296,11 +299,12 @@ impl Interaction {
             for (t, w) in GAUSS_6 {
                 let x = 0.5 * (lo + hi) + 0.5 * (hi - lo) * t;
                 let weight = 0.5 * (hi - lo) * w;
-                let nx = crate::assembly::element::beam::hermite((x - xa) / el.length, el.length);
+                let ((_, nx), interior) = rail.point(x);
                 let g: f64 = (0..4)
                     .map(|i| (0..4).map(|j| nx[i] * block[i][j] * nx[j]).sum::<f64>())
-                    .sum();
-                let w_x = gather(&eqs, &nx, &wg);
+                    .sum::<f64>()
+                    + interior.compliance;
+                let w_x = gather(&eqs, &nx, &wg) + interior.sag;
                 let d = 1.0 + kc * (h + g);
                 let a = a_num / d;
                 let b = kc * (wg0 - w_x - self.irregularity.height(x) + r0) / d;
@@ -454,6 +458,8 @@ struct Train<'a> {
     max_uplift: f64,
     history: History,
     at: [Interpolation; MAX_PANTOGRAPHS],
+    /// The rail's deflection inside the element at each contact point.
+    interiors: [Interior; MAX_PANTOGRAPHS],
     positions: [f64; MAX_PANTOGRAPHS],
     forces: [f64; MAX_PANTOGRAPHS],
 }
@@ -501,7 +507,7 @@ impl<'a> Train<'a> {
                     pan_free: vec![0.0; n_pan],
                     rail_units: std::array::from_fn(|_| vec![0.0; n]),
                     unit_supports: std::array::from_fn(|_| 0..0),
-                    ahead: [(0.0, ([None; 4], [0.0; 4])); UNIT_BATCH],
+                    ahead: [(0.0, (([None; 4], [0.0; 4]), Interior::default())); UNIT_BATCH],
                     slot: 0,
                 })
             })
@@ -568,6 +574,7 @@ impl<'a> Train<'a> {
             max_uplift: f64::NEG_INFINITY,
             history,
             at: [([None; 4], [0.0; 4]); MAX_PANTOGRAPHS],
+            interiors: [Interior::default(); MAX_PANTOGRAPHS],
             positions: [0.0; MAX_PANTOGRAPHS],
             forces: [0.0; MAX_PANTOGRAPHS],
         })
@@ -587,8 +594,9 @@ impl<'a> Train<'a> {
         let (stride, lane) = lanes;
         let at_row = |i: usize| i * stride + lane;
         let np = this.collectors.len();
-        let (at, positions, forces, units) = (
+        let (at, interiors, positions, forces, units) = (
             &mut self.at,
+            &mut self.interiors,
             &mut self.positions,
             &mut self.forces,
             &mut self.units,
@@ -602,8 +610,8 @@ impl<'a> Train<'a> {
                 let rows: [std::ops::Range<usize>; UNIT_BATCH] = std::array::from_fn(|r| {
                     let t = (step + r) as f64 * self.dt;
                     let x = (c.start + self.speed * t).min(self.length);
-                    u.ahead[r] = (x, this.rail.interpolation(x));
-                    let (eqs, weights) = u.ahead[r].1;
+                    u.ahead[r] = (x, this.rail.point(x));
+                    let (eqs, weights) = u.ahead[r].1 .0;
                     let unit = &mut u.rail_units[r];
                     unit[u.unit_supports[r].clone()].fill(0.0);
                     scatter(&eqs, &weights, 1.0, unit);
@@ -617,7 +625,8 @@ impl<'a> Train<'a> {
                 u.unit_supports =
                     rail.solve_local_many(u.rail_units.each_mut().map(|v| v.as_mut_slice()), rows);
             }
-            (positions[k], at[k]) = u.ahead[u.slot];
+            let (x, (interpolation, interior)) = u.ahead[u.slot];
+            (positions[k], at[k], interiors[k]) = (x, interpolation, interior);
             u.pan.predict_into(&u.pan_load, &mut u.pan_free);
             u.pan.solve_in_place(&mut u.pan_free);
         }
@@ -626,7 +635,7 @@ impl<'a> Train<'a> {
         let rough = !this.irregularity.is_none();
         let surface = |k: usize, rail_free: &[f64]| {
             let (eqs, weights) = &at[k];
-            let w = gather_lane(eqs, weights, rail_free, lanes);
+            let w = gather_lane(eqs, weights, rail_free, lanes) + interiors[k].sag;
             if rough {
                 w + this.irregularity.height(positions[k]) - this.collectors[k].surface_reference
             } else {
@@ -643,7 +652,7 @@ impl<'a> Train<'a> {
                     u.pan_free[0],
                     surface(k, rail_free),
                     u.pan_unit[0],
-                    gather(eqs, weights, u.rail_unit()),
+                    gather(eqs, weights, u.rail_unit()) + interiors[k].compliance,
                 );
             }
         } else {
@@ -657,7 +666,9 @@ impl<'a> Train<'a> {
                             - (surface(k, rail_free) - c.reference_displacement));
                 for l in 0..np {
                     let (eqs, weights) = &at[k];
-                    a[k][l] = c.stiffness * gather(eqs, weights, units[l].rail_unit());
+                    a[k][l] = c.stiffness
+                        * (gather(eqs, weights, units[l].rail_unit())
+                            + this.rail.interior_cross(&interiors[k], &interiors[l]));
                 }
                 a[k][k] += 1.0 + c.stiffness * units[k].pan_unit[0];
             }
@@ -677,7 +688,10 @@ impl<'a> Train<'a> {
                 *z -= f * s;
             }
             let (eqs, weights) = &at[k];
-            let w = gather_lane(eqs, weights, rail_free, lanes);
+            let interior: f64 = (0..np)
+                .map(|l| forces[l] * this.rail.interior_cross(&interiors[k], &interiors[l]))
+                .sum();
+            let w = gather_lane(eqs, weights, rail_free, lanes) + interiors[k].sag + interior;
             let z1 = u.pan_free[0];
             let limit = self.blow_up_limit;
             if !(f.is_finite() && w.abs() <= limit && z1.abs() <= limit) {
@@ -751,8 +765,9 @@ struct Unit<'a> {
     /// steps, each zero outside its support; the current step's is `slot`.
     rail_units: [Vec<f64>; UNIT_BATCH],
     unit_supports: [std::ops::Range<usize>; UNIT_BATCH],
-    /// The position of the contact point at those steps and the rail's interpolation there.
-    ahead: [(f64, Interpolation); UNIT_BATCH],
+    /// The position of the contact point at those steps and the rail's interpolation and
+    /// interior deflection there.
+    ahead: [(f64, (Interpolation, Interior)); UNIT_BATCH],
     slot: usize,
 }
 
