@@ -270,6 +270,10 @@ pub struct DiscretisationCheck {
     /// Element-passing frequency `v / l_e` \[Hz\]: a spurious excitation of the contact by the
     /// mesh, harmless when well above the filter cut-off.
     pub element_passing_frequency_hz: f64,
+    /// Cut-off of the evaluation filter \[Hz\].
+    pub filter_cutoff_hz: f64,
+    /// The case's `line.interior_deflection`.
+    pub interior_deflection: crate::case::InteriorDeflection,
     /// Per statistic: the change with a finer discretisation and the estimated error.
     pub statistics: Vec<StatisticCheck>,
 }
@@ -294,6 +298,10 @@ pub struct StatisticCheck {
     pub estimated_error_pct: f64,
 }
 
+/// The bound the default discretisation keeps at 40–250 km/h (docs/model.md,
+/// "Discretisation") and that [`DiscretisationCheck::advice`] judges by [%].
+pub const CONVERGED_PCT: f64 = 0.5;
+
 impl DiscretisationCheck {
     /// The largest estimated relative error over the statistics [%].
     pub fn worst_error_pct(&self) -> f64 {
@@ -301,6 +309,73 @@ impl DiscretisationCheck {
             .iter()
             .map(|s| s.estimated_error_pct)
             .fold(0.0, f64::max)
+    }
+
+    /// What the check says about this run, in one sentence computed from its numbers: whether
+    /// every estimated error is within [`CONVERGED_PCT`], and if not, which refinement moved
+    /// the statistics more and what to change. An extreme closer to zero than one σ is judged
+    /// against σ, as the convergence tests do (its own relative error has no meaning).
+    pub fn advice(&self) -> String {
+        let sigma = self
+            .statistics
+            .iter()
+            .find(|s| s.statistic == "std_N")
+            .map_or(0.0, |s| s.value.abs());
+        let judged = |s: &StatisticCheck| {
+            let scale = match s.statistic.as_str() {
+                "max_N" | "min_N" => s.value.abs().max(sigma),
+                _ => s.value.abs(),
+            };
+            100.0 * s.estimated_error / scale
+        };
+        let (worst, name) = self
+            .statistics
+            .iter()
+            .map(|s| (judged(s), s.statistic.as_str()))
+            .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
+        let speed = self.speed_kmh;
+        if worst <= CONVERGED_PCT {
+            return format!(
+                "{speed} km/h: converged: every estimated error is within {CONVERGED_PCT} % \
+                 (largest {worst:.3} %, {name})."
+            );
+        }
+        let (time, mesh) = self.statistics.iter().fold((0.0, 0.0), |(t, m), s| {
+            (
+                t + (s.half_time_step - s.value).abs(),
+                m + (s.double_elements - s.value).abs(),
+            )
+        });
+        let head = format!(
+            "{speed} km/h: not converged: the estimated error of {name} is {worst:.2} % (over \
+             {CONVERGED_PCT} %)"
+        );
+        if time >= mesh {
+            format!(
+                "{head}, mostly from the time step (σ, max, min and mean moved by {time:.3} N \
+                 in all with Δt/2, {mesh:.3} N with 2× elements): set simulation.time_step below {} s.",
+                self.time_step_s
+            )
+        } else {
+            let inside_band = self.element_passing_frequency_hz < self.filter_cutoff_hz;
+            let static_hint = if inside_band
+                && self.interior_deflection == crate::case::InteriorDeflection::Interpolated
+            {
+                format!(
+                    ", or set line.interior_deflection = \"static\": the element-passing \
+                     frequency {:.1} Hz is inside the {} Hz band, where the interpolation's \
+                     stiffer rail between the nodes excites the contact",
+                    self.element_passing_frequency_hz, self.filter_cutoff_hz
+                )
+            } else {
+                String::new()
+            };
+            format!(
+                "{head}, mostly from the mesh (σ, max, min and mean moved by {mesh:.3} N in all \
+                 with 2× elements, {time:.3} N with Δt/2): raise line.elements_per_span above {}{static_hint}.",
+                self.elements_per_span
+            )
+        }
     }
 }
 
@@ -357,6 +432,8 @@ pub fn check_discretisation(
         time_step_s: dt,
         elements_per_span: per,
         element_passing_frequency_hz: speed_kmh / 3.6 / case.element_length(),
+        filter_cutoff_hz: case.evaluation.filter_cutoff,
+        interior_deflection: case.line.interior_deflection,
         statistics,
     })
 }

@@ -219,6 +219,15 @@ fn the_paper_discretisation_is_not_converged_at_90_kmh_and_the_check_says_so() {
         );
     }
     assert!(check.worst_error_pct() > 0.5);
+    // Its sentence follows the numbers: at 90 km/h the time step moved the statistics more;
+    // at 40 km/h the mesh, whose element-passing frequency (11.1 Hz) is inside the band.
+    let advice = check.advice();
+    eprintln!("{advice}");
+    assert!(advice.contains("not converged") && advice.contains("from the time step"));
+    let slow = simulation::check_discretisation(&paper, 40.0).unwrap();
+    let advice = slow.advice();
+    eprintln!("{advice}");
+    assert!(advice.contains("from the mesh") && advice.contains("interior_deflection"));
 }
 
 #[test]
@@ -228,6 +237,11 @@ fn the_check_of_the_default_reports_a_converged_run() {
     assert_eq!(check.elements_per_span, 10);
     assert_eq!(check.statistics.len(), 4);
     assert!(check.worst_error_pct() < 0.5, "{check:?}");
+    assert!(
+        check.advice().starts_with("150 km/h: converged"),
+        "{}",
+        check.advice()
+    );
     // The element-passing frequency is v / l_e: 150 km/h over 0.8 m elements.
     assert!((check.element_passing_frequency_hz - 150.0 / 3.6 / 0.8).abs() < 1e-9);
 }

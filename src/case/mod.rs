@@ -61,7 +61,7 @@ pub struct Line {
 }
 
 /// How the rail's deflection at a point inside an element (the contact point) is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InteriorDeflection {
     /// The Hermite interpolation of the nodes plus the element's static deflection with its

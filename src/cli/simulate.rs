@@ -69,6 +69,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(checks) = &summary.discretisation_check {
         outln!("\nDiscretisation check (Δt/2, 2× elements; error: Richardson estimate):\n");
         out!("{}", files::check_table(checks).render());
+        outln!("");
+        for c in checks {
+            outln!("{}", c.advice());
+        }
     }
     outln!(
         "\n{} in {:.2} s; outputs in {}",
