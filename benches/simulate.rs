@@ -14,22 +14,33 @@ fn main() {
     divan::main();
 }
 
-fn paper_discretisation() -> Case {
-    let mut tree = rocs::case::CaseTree::reference();
-    tree.set_assignment("simulation.time_step=1e-3").unwrap();
-    tree.set_assignment("line.elements_per_span=8").unwrap();
+/// The reference case with `sets` applied (`key=value`, as `--set`).
+fn reference_with(sets: &[&str]) -> Case {
+    let mut tree = CaseTree::reference();
+    for s in sets {
+        tree.set_assignment(s).unwrap();
+    }
     tree.build().unwrap()
+}
+
+/// One run of `case` at 120 km/h, assemble → statistics.
+fn bench_run_120_kmh(bencher: divan::Bencher, case: &Case) {
+    bencher.bench(|| {
+        simulation::run(divan::black_box(case), 120.0)
+            .unwrap()
+            .summary
+    });
+}
+
+fn paper_discretisation() -> Case {
+    reference_with(&["simulation.time_step=1e-3", "line.elements_per_span=8"])
 }
 
 /// One run at the paper's discretisation (the default before issue 12).
 #[divan::bench]
 fn paper_reference_run_120_kmh(bencher: divan::Bencher) {
     let case = paper_discretisation();
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// The time loop alone at the paper's discretisation (7 200 steps).
@@ -94,11 +105,7 @@ fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
 #[divan::bench]
 fn reference_run_120_kmh(bencher: divan::Bencher) {
     let case = Case::reference();
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// The reference run with `interior_deflection = "static"` and 8 elements per span (1 m),
@@ -106,16 +113,11 @@ fn reference_run_120_kmh(bencher: divan::Bencher) {
 /// of 602.
 #[divan::bench]
 fn static_interior_8_elements_run_120_kmh(bencher: divan::Bencher) {
-    let mut tree = CaseTree::reference();
-    tree.set_assignment("line.elements_per_span=8").unwrap();
-    tree.set_assignment("line.interior_deflection=static")
-        .unwrap();
-    let case = tree.build().unwrap();
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    let case = reference_with(&[
+        "line.elements_per_span=8",
+        "line.interior_deflection=static",
+    ]);
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// Assembly of M, C, K and the standstill equilibrium.
@@ -151,7 +153,6 @@ fn filter_7200_samples(bencher: divan::Bencher) {
 /// tolerance, and a worn wire plus a harmonic irregularity. Must cost at most 20 % more than
 /// `reference_run_120_kmh`.
 fn featured_case(trailing: bool) -> Case {
-    let mut tree = CaseTree::reference();
     let mut sets = vec![
         "rail.point_masses=[{ mass = 2.5, every = 12.0, offset = 5.0 }]",
         "rail.segments=[{ from = 100.0, to = 101.0, bending_stiffness = 1.0e5, mass_per_length = 12.0 }]",
@@ -164,47 +165,29 @@ fn featured_case(trailing: bool) -> Case {
     if trailing {
         sets.push("pantograph.trailing=[{ distance = 40.0 }]");
     }
-    for s in sets {
-        tree.set_assignment(s).unwrap();
-    }
-    tree.build().unwrap()
+    reference_with(&sets)
 }
 
 /// A run of the featured line (see [`featured_case`]).
 #[divan::bench]
 fn featured_line_run_120_kmh(bencher: divan::Bencher) {
     let case = featured_case(false);
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// Two pantographs 40 m apart on the reference line: at most 2× `reference_run_120_kmh`
 /// (the run is also 40 m shorter: the first one starts at x = 40 m).
 #[divan::bench]
 fn two_pantographs_run_120_kmh(bencher: divan::Bencher) {
-    let mut tree = CaseTree::reference();
-    tree.set_assignment("pantograph.trailing=[{ distance = 40.0 }]")
-        .unwrap();
-    let case = tree.build().unwrap();
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    let case = reference_with(&["pantograph.trailing=[{ distance = 40.0 }]"]);
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// Two pantographs on the featured line.
 #[divan::bench]
 fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
     let case = featured_case(true);
-    bencher.bench(|| {
-        simulation::run(divan::black_box(&case), 120.0)
-            .unwrap()
-            .summary
-    });
+    bench_run_120_kmh(bencher, &case);
 }
 
 /// The rail's step for the known loads (predictor, band product, full solve), per run-step:
