@@ -84,12 +84,13 @@ pub fn blocks(r: &StageResults, case_hash: &str, case_source: &str, quick: bool)
         vec!["quantity".into(), "value".into()],
         vec![
             vec![
-                "span length [m] × spans, elements per span".into(),
+                "span length [m] × spans, elements per span (inside an element)".into(),
                 format!(
-                    "{} × {}, {}",
+                    "{} × {}, {} ({})",
                     g("line", "span_length"),
                     g("line", "n_spans"),
-                    g("line", "elements_per_span")
+                    g("line", "elements_per_span"),
+                    g("line", "interior_deflection")
                 ),
             ],
             vec!["axial rigidity EA [N]".into(), g("rail", "axial_stiffness")],
