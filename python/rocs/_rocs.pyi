@@ -120,6 +120,12 @@ def simulate(case: Optional[Case], speed_kmh: float) -> Run:
     ``rocs simulate --speed``. Raises CaseError (speed unsuited to the time step) or
     SimulationError (blow-up)."""
 
+def check_discretisation(case: Optional[Case], speed_kmh: float) -> Dict[str, Any]:
+    """How far ``case`` (None: the reference case) at ``speed_kmh`` [km/h] is from converged,
+    as ``rocs simulate --check-discretisation``: the ``discretisation_check`` entry of
+    ``summary.json`` (changes with Δt/2 and 2× elements, Richardson ``estimated_error`` [N] per
+    statistic) plus ``advice``, the sentence the command line prints. About five runs."""
+
 def simulate_many(
     cases: Union[Sequence[Case], npt.ArrayLike],
     speed_kmh: float,

@@ -31,6 +31,7 @@ fn _rocs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<case::PyCase>()?;
     m.add_class::<run::PyRun>()?;
     m.add_function(wrap_pyfunction!(run::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(run::check_discretisation, m)?)?;
     m.add_function(wrap_pyfunction!(batch::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(batch::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(batch::salib_problem, m)?)?;

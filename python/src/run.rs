@@ -154,3 +154,39 @@ pub fn simulate(
         panhead_displacement: array(py, h.panhead_displacement),
     })
 }
+
+/// check_discretisation(case, speed_kmh) -> dict
+///
+/// How far the statistics of ``case`` (a :class:`rocs.Case`; ``None``: the reference case) at
+/// ``speed_kmh`` [km/h] are from converged, exactly as ``rocs simulate --check-discretisation``:
+/// the run as given, with half its time step and with twice its elements per span (about five
+/// runs). Returns the ``discretisation_check`` entry of ``summary.json`` as a dict —
+/// ``time_step_s``, ``elements_per_span``, ``element_passing_frequency_hz``, per statistic its
+/// ``value`` [N], ``half_time_step``, ``double_elements`` and Richardson ``estimated_error``
+/// [N] and ``estimated_error_pct`` — plus ``advice``, the sentence the command line prints
+/// (converged within 0.5 %, or what to change). The GIL is released while it runs.
+///
+/// Raises :class:`rocs.CaseError` when the speed does not suit the case and
+/// :class:`rocs.SimulationError` on a numerical blow-up.
+#[pyfunction]
+#[pyo3(signature = (case, speed_kmh))]
+pub fn check_discretisation<'py>(
+    py: Python<'py>,
+    case: Option<PyRef<'_, PyCase>>,
+    speed_kmh: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let tree = match &case {
+        Some(c) => c.tree.clone(),
+        None => CaseTree::reference(),
+    };
+    drop(case);
+    let case = at_speed(&tree, speed_kmh)
+        .and_then(|t| t.build())
+        .map_err(errors::case)?;
+    let check = py
+        .detach(|| simulation::check_discretisation(&case, speed_kmh))
+        .map_err(|e| errors::simulation(speed_kmh, e))?;
+    let out = crate::convert::to_python(py, &check)?;
+    out.set_item("advice", check.advice())?;
+    Ok(out)
+}

@@ -24,7 +24,7 @@ def test_every_public_name_is_documented_and_in_the_stubs():
         if callable(obj):
             assert obj.__doc__ and len(obj.__doc__) > 40, name
     for fn in (rocs.simulate, rocs.simulate_many, rocs.evaluate, rocs.sweep, rocs.sobol,
-               rocs.salib_problem):
+               rocs.salib_problem, rocs.check_discretisation):
         params = inspect.signature(fn).parameters
         for p in params:
             assert p in fn.__doc__, (fn.__name__, p)

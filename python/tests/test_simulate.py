@@ -72,3 +72,22 @@ def test_unsuitable_speed_is_a_case_error_with_the_cli_message(cli, tmp_path):
         p = cli("simulate", "--speed", speed, "--set", "simulation.time_step=0.001", "--no-plots",
                 "--out", tmp_path / "x", expect=2)
         assert str(err.value) == cli_error(p.stderr)
+
+
+def test_check_discretisation_equals_the_cli_check_and_its_sentence(cli, tmp_path):
+    # The paper's discretisation at 40 km/h: not converged, mostly from the mesh.
+    sets = ["simulation.time_step=1e-3", "line.elements_per_span=8"]
+    out = tmp_path / "check"
+    args = [a for s in sets for a in ("--set", s)]
+    printed = cli("simulate", "--speed", "40", *args, "--check", "--no-plots", "--out", out)
+    summary = json.loads((out / "summary.json").read_text())
+    case = rocs.Case.reference()
+    for s in sets:
+        key, value = s.split("=")
+        case.set(key, float(value) if "." in value or "e" in value else int(value))
+    check = rocs.check_discretisation(case, 40)
+
+    advice = check.pop("advice")
+    assert check == summary["discretisation_check"][0]  # every number, bit for bit
+    assert advice in printed.stdout
+    assert advice.startswith("40 km/h: not converged") and "from the mesh" in advice
