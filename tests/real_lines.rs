@@ -98,7 +98,7 @@ fn inside_an_element_the_static_interior_deflection_makes_a_pinned_span_exact() 
         let mut load = model.structure.gravity_load.clone();
         model.add_point_load(a, p, &mut load);
         let u = statics::displacement(&model.structure, &load).unwrap();
-        model.static_displacement_at(x, &u, true, &[(a, p)])
+        model.static_displacement_at(x, &u, &[(a, p)])
     };
     for x in [1.0, 2.0, a, 4.9, 6.5] {
         let (with, without, e) = (

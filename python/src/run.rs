@@ -20,6 +20,18 @@ pub fn at_speed(tree: &CaseTree, speed_kmh: f64) -> Result<CaseTree, CaseError> 
     Ok(tree)
 }
 
+/// `case` (`None`: the reference case) validated for a run at `speed_kmh` [km/h].
+fn case_at_speed(case: Option<PyRef<'_, PyCase>>, speed_kmh: f64) -> PyResult<rocs::case::Case> {
+    let tree = match &case {
+        Some(c) => c.tree.clone(),
+        None => CaseTree::reference(),
+    };
+    drop(case);
+    at_speed(&tree, speed_kmh)
+        .and_then(|t| t.build())
+        .map_err(errors::case)
+}
+
 /// One run: the statistics of the filtered contact force and every time history.
 ///
 /// Arrays have one entry per time step (``time_steps + 1`` samples, ``t = 0`` first):
@@ -129,14 +141,7 @@ pub fn simulate(
     case: Option<PyRef<'_, PyCase>>,
     speed_kmh: f64,
 ) -> PyResult<PyRun> {
-    let tree = match &case {
-        Some(c) => c.tree.clone(),
-        None => CaseTree::reference(),
-    };
-    drop(case);
-    let case = at_speed(&tree, speed_kmh)
-        .and_then(|t| t.build())
-        .map_err(errors::case)?;
+    let case = case_at_speed(case, speed_kmh)?;
     let window_m = case.evaluation_window();
     let run = py
         .detach(|| simulation::run(&case, speed_kmh))
@@ -175,14 +180,7 @@ pub fn check_discretisation<'py>(
     case: Option<PyRef<'_, PyCase>>,
     speed_kmh: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let tree = match &case {
-        Some(c) => c.tree.clone(),
-        None => CaseTree::reference(),
-    };
-    drop(case);
-    let case = at_speed(&tree, speed_kmh)
-        .and_then(|t| t.build())
-        .map_err(errors::case)?;
+    let case = case_at_speed(case, speed_kmh)?;
     let check = py
         .detach(|| simulation::check_discretisation(&case, speed_kmh))
         .map_err(|e| errors::simulation(speed_kmh, e))?;

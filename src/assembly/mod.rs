@@ -325,8 +325,10 @@ impl RailModel {
         }
     }
 
-    /// Equations and Hermite weights of the vertical displacement at `x`:
-    /// `w(x) = Σ weights[i] · u[equations[i]]` (restrained DOFs have weight on `None`).
+    /// Equations and weights of the vertical displacement at `x`:
+    /// `w(x) = Σ weights[i] · u[equations[i]]` (restrained DOFs have weight on `None`); the
+    /// weights are the Hermite functions, or the element's exact static shape functions with
+    /// `line.interior_deflection = "static"`.
     pub fn interpolation(&self, x: f64) -> ([Option<usize>; 4], [f64; 4]) {
         self.point(x).0
     }
@@ -360,20 +362,14 @@ impl RailModel {
 
     /// Vertical displacement at `x` in a static solution `u` of the rail under its constant
     /// loads and the upward point `forces` `(x [m], force [N])`: the interpolation of `u` plus
-    /// the [`Interior`] deflection (its sag only with `weight`) \[m\].
-    pub fn static_displacement_at(
-        &self,
-        x: f64,
-        u: &[f64],
-        weight: bool,
-        forces: &[(f64, f64)],
-    ) -> f64 {
+    /// the [`Interior`] deflection \[m\].
+    pub fn static_displacement_at(&self, x: f64, u: &[f64], forces: &[(f64, f64)]) -> f64 {
         let ((eqs, weights), at) = self.point(x);
         let interior: f64 = forces
             .iter()
             .map(|&(xf, f)| f * self.interior_cross(&at, &self.point(xf).1))
             .sum();
-        gather(&eqs, &weights, u) + if weight { at.sag } else { 0.0 } + interior
+        gather(&eqs, &weights, u) + at.sag + interior
     }
 
     /// Vertical displacement at `x` of the displacement vector `u` \[m\].

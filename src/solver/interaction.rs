@@ -178,7 +178,7 @@ impl Interaction {
             .into_iter()
             .map(|(structure, static_force, start)| {
                 let reference_displacement =
-                    rail.static_displacement_at(start, &standstill, true, &preloads);
+                    rail.static_displacement_at(start, &standstill, &preloads);
                 Collector {
                     structure,
                     contact: PenaltyContact {
@@ -269,7 +269,7 @@ impl Interaction {
         let x0 = c.start;
         let (g0, wg0, r0) = (
             compliance(x0),
-            rail.static_displacement_at(x0, &wg, true, &[]),
+            rail.static_displacement_at(x0, &wg, &[]),
             self.irregularity.height(x0),
         );
         let (a_num, mesh) = (1.0 + kc * h + kc * g0, &rail.mesh);
