@@ -57,21 +57,24 @@ fn paper_time_loop_120_kmh(bencher: divan::Bencher) {
     });
 }
 
-/// Study throughput on one core: the first 48 jobs of the paper's 13-parameter Sobol study
-/// (16 samples at 90, 120 and 150 km/h) run one by one (`alone`), in lock-step groups of
-/// `LANES` runs of one speed (`by_speed`, the engine until session 5), or, as `rocs
-/// sensitivity` now hands them out, of about equal length (`by_length`, jobs sorted by
-/// `Study::job_costs`: the samples change the span length, so runs at one speed differ in
-/// length and the short ones of a group would wait for the longest); divan reports runs per
-/// second (items/s) on one thread.
-#[divan::bench(sample_count = 3, sample_size = 1, args = ["alone", "by_speed", "by_length"])]
+/// Study throughput on one core: 48 jobs of the paper's 13-parameter Sobol study at 90, 120
+/// and 150 km/h (N = 64, 2 880 jobs: 48 from the middle of the order in which they are handed
+/// out, so that the groups are those of a large study), run one by one (`alone`), in lock-step
+/// groups of `LANES` runs of one speed (`by_speed`, the engine until session 5), of about equal
+/// length (`by_length`, jobs sorted by their number of steps, the engine of sessions 5–6: the
+/// samples change the span length, so runs at one speed differ in length and the short ones of
+/// a group would wait for the longest), or as `rocs sensitivity` now hands them out (`engine`,
+/// `lockstep_order`: by length, and the runs of one length on one rail fill a group, which then
+/// stores the rail once and solves each unit response once); divan reports runs per second
+/// (items/s) on one thread.
+#[divan::bench(sample_count = 3, sample_size = 1, args = ["alone", "by_speed", "by_length", "engine"])]
 fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
     use rocs::study::plan::{Quantity, SensitivitySpec, Study, StudySpec};
     let tree = rocs::case::CaseTree::reference();
     let spec = SensitivitySpec {
         case_toml: tree.to_toml_string(),
         space: rocs::study::space::Space::builtin("paper13", &tree).unwrap(),
-        base_samples: 8,
+        base_samples: 64,
         second_order: false,
         scramble_seed: None,
         speeds_kmh: vec![90.0, 120.0, 150.0],
@@ -81,13 +84,16 @@ fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
         bootstrap_seed: 1,
     };
     let study = Study::new(StudySpec::Sensitivity(spec)).unwrap();
-    let jobs = study.n_jobs().min(48);
     let costs = study.job_costs();
-    let mut sorted: Vec<usize> = (0..jobs).collect();
+    let mut order_of_work: Vec<usize> = (0..study.n_jobs()).collect();
     match order {
-        "by_speed" => sorted.sort_by_key(|&j| (j % 3, j)),
-        _ => rocs::study::batch::sort_by_cost(&mut sorted, &costs),
+        "by_speed" => order_of_work.sort_by_key(|&j| (j % 3, j)),
+        "engine" => rocs::study::batch::lockstep_order(&mut order_of_work, &costs),
+        _ => order_of_work.sort_by(|&a, &b| costs[a].steps.total_cmp(&costs[b].steps)),
     }
+    let middle = order_of_work.len() / 2 / 8 * 8;
+    let sorted = &order_of_work[middle - 24..middle + 24];
+    let jobs = sorted.len();
     bencher
         .counter(divan::counter::ItemsCount::new(jobs))
         .bench(|| match order {
@@ -191,26 +197,42 @@ fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
 }
 
 /// The rail's step for the known loads (predictor, band product, full solve), per run-step:
-/// one system alone against `LANES` in lock-step (`NewmarkLanes`), on the reference rail.
-#[divan::bench(args = [1, rocs::linalg::LANES])]
-fn rail_step_per_run(bencher: divan::Bencher, lanes: usize) {
+/// one system alone against `LANES` in lock-step (`NewmarkLanes`), on the reference rail:
+/// `distinct_rails`, each lane its own rail (ρA differing by 0.1 % per lane, as the samples
+/// of a study differ), and `one_rail`, all lanes the same rail (stored once).
+#[divan::bench(args = ["alone", "distinct_rails", "one_rail"])]
+fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
+    use rocs::linalg::{LaneVector, LANES};
     use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
-    let rail = rocs::assembly::RailModel::vertical_from_case(&Case::reference()).unwrap();
-    let s = &rail.structure;
+    let rails: Vec<rocs::assembly::RailModel> = (0..LANES)
+        .map(|l| {
+            let mut case = Case::reference();
+            if lanes == "distinct_rails" {
+                case.rail.mass_per_length *= 1.0 + 1e-3 * l as f64;
+            }
+            rocs::assembly::RailModel::vertical_from_case(&case).unwrap()
+        })
+        .collect();
+    let s = &rails[0].structure;
     let n = s.mass.size();
     let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
-    let mut one = NewmarkSystem::at_rest(s, settings, vec![1e-3; n]).unwrap();
-    let mut group = NewmarkLanes::new([&one; rocs::linalg::LANES]).unwrap();
-    let load: Vec<rocs::linalg::LaneVector> = s
-        .gravity_load
-        .iter()
-        .map(|&g| rocs::linalg::LaneVector::splat(g))
+    let systems: Vec<NewmarkSystem<'_>> = (rails.iter())
+        .map(|r| NewmarkSystem::at_rest(&r.structure, settings, vec![1e-3; n]).unwrap())
         .collect();
-    let (mut x, mut xs) = (vec![0.0; n], vec![rocs::linalg::LaneVector::ZERO; n]);
+    let mut one = systems[0].clone();
+    let mut group = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
+    assert!(lanes == "alone" || group.is_shared() == (lanes == "one_rail"));
+    let load: Vec<LaneVector> = (s.gravity_load.iter())
+        .map(|&g| LaneVector::splat(g))
+        .collect();
+    let (mut x, mut xs) = (vec![0.0; n], vec![LaneVector::ZERO; n]);
     bencher
-        .counter(divan::counter::ItemsCount::new(lanes))
+        .counter(divan::counter::ItemsCount::new(match lanes {
+            "alone" => 1,
+            _ => LANES,
+        }))
         .bench_local(|| match lanes {
-            1 => {
+            "alone" => {
                 one.predict_into(&s.gravity_load, &mut x);
                 one.solve_in_place(&mut x);
                 one.advance(&x);

@@ -306,6 +306,19 @@ impl BandLdlt {
         self.size
     }
 
+    /// Whether `other` is the same factorisation, bit for bit (so that every solve with it
+    /// gives the same bits).
+    pub fn same_bits(&self, other: &BandLdlt) -> bool {
+        let bits = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        self.size == other.size
+            && self.bandwidth == other.bandwidth
+            && bits(&self.lower, &other.lower)
+            && bits(&self.upper, &other.upper)
+            && bits(&self.inv_diag, &other.inv_diag)
+    }
+
     /// Solves `A x = rhs` in place; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
         self.solve_many([x]);
@@ -571,18 +584,38 @@ pub type LaneVector = wide::f64x8;
 #[derive(Debug, Clone)]
 pub struct LaneBand {
     size: usize,
-    // products[8 i + 2 d + m] = matrix m (A: 0, B: 1) at (i, i + d − 3) for d = 0..=3, per lane:
-    // one row's lower band and diagonal are contiguous.
-    products: Vec<LaneVector>,
-    // lower[3 i + d] = L[i][i − 3 + d] and inv_diag[i] = 1/D[i], as in BandLdlt, per lane
-    // (BandLdlt's `upper` holds the same values; the backward pass reads them here).
-    lower: Vec<LaneVector>,
-    inv_diag: Vec<LaneVector>,
+    values: LaneValues,
+}
+
+/// The matrices of a [`LaneBand`]: one copy per lane, or one for all when every lane's are
+/// the same bits.
+///
+/// Why the shared copy: a study's samples often change only the pantograph (in a Saltelli
+/// design, every column of a pantograph parameter), so runs with the same rail can fill a
+/// group. Each lane then reads the one copy (broadcast), which cuts the step's traffic by
+/// more than half; each lane still performs exactly its own operations on the same values.
+#[derive(Debug, Clone)]
+enum LaneValues {
+    PerLane {
+        // products[8 i + 2 d + m] = matrix m (A: 0, B: 1) at (i, i + d − 3) for d = 0..=3, per
+        // lane: one row's lower band and diagonal are contiguous.
+        products: Vec<LaneVector>,
+        // lower[3 i + d] = L[i][i − 3 + d] and inv_diag[i] = 1/D[i], as in BandLdlt, per lane
+        // (BandLdlt's `upper` holds the same values; the backward pass reads them here).
+        lower: Vec<LaneVector>,
+        inv_diag: Vec<LaneVector>,
+    },
+    /// The same layout, one value for all lanes.
+    Shared {
+        products: Vec<f64>,
+        lower: Vec<f64>,
+        inv_diag: Vec<f64>,
+    },
 }
 
 impl LaneBand {
     /// Interleaves [`LANES`] (product, factors) pairs; `None` unless all have the same size
-    /// (> 6) and half-bandwidth 3.
+    /// (> 6) and half-bandwidth 3. Stores them once when all are the same bits.
     pub fn new(systems: [(&BandPairOperator, &BandLdlt); LANES]) -> Option<Self> {
         let n = systems[0].1.size;
         if n <= 6
@@ -592,20 +625,42 @@ impl LaneBand {
         {
             return None;
         }
-        let interleave = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<LaneVector> {
-            (0..len)
-                .map(|k| {
-                    LaneVector::from(std::array::from_fn::<f64, LANES, _>(|lane| get(lane, k)))
-                })
-                .collect()
+        // Entry 8 i + 2 d + m of row i, diagonal d ≤ 3, is BandPairOperator's (2 d + m, i).
+        let product = |l: usize, k: usize| systems[l].0.diagonals[(k % 8) * n + k / 8];
+        let lower = |l: usize, k: usize| systems[l].1.lower[k];
+        let inv_diag = |l: usize, k: usize| systems[l].1.inv_diag[k];
+        let same = |get: &dyn Fn(usize, usize) -> f64, len: usize| {
+            (0..len).all(|k| (1..LANES).all(|l| get(l, k).to_bits() == get(0, k).to_bits()))
         };
-        Some(Self {
-            size: n,
-            // Entry 8 i + 2 d + m of row i, diagonal d ≤ 3, is BandPairOperator's (2 d + m, i).
-            products: interleave(&|l, k| systems[l].0.diagonals[(k % 8) * n + k / 8], 8 * n),
-            lower: interleave(&|l, k| systems[l].1.lower[k], 3 * n),
-            inv_diag: interleave(&|l, k| systems[l].1.inv_diag[k], n),
-        })
+        let values = if same(&product, 8 * n) && same(&lower, 3 * n) && same(&inv_diag, n) {
+            let first = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<f64> {
+                (0..len).map(|k| get(0, k)).collect()
+            };
+            LaneValues::Shared {
+                products: first(&product, 8 * n),
+                lower: first(&lower, 3 * n),
+                inv_diag: first(&inv_diag, n),
+            }
+        } else {
+            let interleave = |get: &dyn Fn(usize, usize) -> f64, len: usize| -> Vec<LaneVector> {
+                (0..len)
+                    .map(|k| {
+                        LaneVector::from(std::array::from_fn::<f64, LANES, _>(|lane| get(lane, k)))
+                    })
+                    .collect()
+            };
+            LaneValues::PerLane {
+                products: interleave(&product, 8 * n),
+                lower: interleave(&lower, 3 * n),
+                inv_diag: interleave(&inv_diag, n),
+            }
+        };
+        Some(Self { size: n, values })
+    }
+
+    /// Whether all lanes share one copy of the matrices (they are the same bits).
+    pub fn is_shared(&self) -> bool {
+        matches!(self.values, LaneValues::Shared { .. })
     }
 
     /// Number of unknowns of each system.
@@ -626,13 +681,48 @@ impl LaneBand {
         o: O,
         x: &mut [O::V],
         load: &[O::V],
+        inputs: impl ProductInputs<O::V>,
+    ) {
+        match &self.values {
+            LaneValues::PerLane {
+                products,
+                lower,
+                inv_diag,
+            } => {
+                let rows = PerLane::<O> {
+                    products: bytemuck::cast_slice(products),
+                    lower: bytemuck::cast_slice(lower),
+                    inv_diag: bytemuck::cast_slice(inv_diag),
+                };
+                Self::product_and_solve_with(self.size, o, rows, x, load, inputs);
+            }
+            LaneValues::Shared {
+                products,
+                lower,
+                inv_diag,
+            } => {
+                let rows = Broadcast {
+                    o,
+                    products,
+                    lower,
+                    inv_diag,
+                };
+                Self::product_and_solve_with(self.size, o, rows, x, load, inputs);
+            }
+        }
+    }
+
+    /// [`LaneBand::product_and_solve`] on the values `m`, however they are stored.
+    #[inline(always)]
+    fn product_and_solve_with<O: LaneOps>(
+        n: usize,
+        o: O,
+        m: impl RowValues<O>,
+        x: &mut [O::V],
+        load: &[O::V],
         mut inputs: impl ProductInputs<O::V>,
     ) {
-        let n = self.size;
         assert!(x.len() == n && load.len() == n && n > 6);
-        let products: &[O::V] = bytemuck::cast_slice(&self.products);
-        let lower: &[O::V] = bytemuck::cast_slice(&self.lower);
-        let inv_diag: &[O::V] = bytemuck::cast_slice(&self.inv_diag);
         let (mut p, mut q) = ([o.zero(); 8], [o.zero(); 8]);
         for j in 0..3 {
             (p[j], q[j]) = inputs.row(j, x[j]);
@@ -643,43 +733,108 @@ impl LaneBand {
         let mut head = [o.zero(); 3];
         for i in 0..3 {
             (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
-            let mut s = product_row(o, products, n, i, &p, &q, load[i]);
+            let mut s = product_row(o, m, n, i, &p, &q, load[i]);
             for k in 0..i {
-                s = o.sub(s, o.mul(lower[i * 3 + 3 - (i - k)], head[k]));
+                s = o.sub(s, o.mul(m.lower(i * 3 + 3 - (i - k)), head[k]));
             }
             head[i] = s;
-            x[i] = o.mul(s, inv_diag[i]);
+            x[i] = o.mul(s, m.inv_diag(i));
         }
         let [mut w0, mut w1, mut w2] = head;
         for i in 3..n {
             if i + 3 < n {
                 (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
             }
-            let l: &[O::V; 3] = lower[i * 3..i * 3 + 3].try_into().expect("row of L");
-            let mut s = product_row(o, products, n, i, &p, &q, load[i]);
-            s = o.sub(s, o.mul(l[0], w0));
-            s = o.sub(s, o.mul(l[1], w1));
-            s = o.sub(s, o.mul(l[2], w2));
-            x[i] = o.mul(s, inv_diag[i]);
+            let mut s = product_row(o, m, n, i, &p, &q, load[i]);
+            s = o.sub(s, o.mul(m.lower(i * 3), w0));
+            s = o.sub(s, o.mul(m.lower(i * 3 + 1), w1));
+            s = o.sub(s, o.mul(m.lower(i * 3 + 2), w2));
+            x[i] = o.mul(s, m.inv_diag(i));
             (w0, w1, w2) = (w1, w2, s);
         }
         // Backward, the same way from the end; L[i + 1 + d][i] is lower[3 (i + 1 + d) + 2 − d].
         for i in (n - 3..n).rev() {
             let mut s = x[i];
             for d in (0..3).rev().filter(|d| i + 1 + d < n) {
-                s = o.sub(s, o.mul(lower[3 * (i + 1 + d) + 2 - d], x[i + 1 + d]));
+                s = o.sub(s, o.mul(m.lower(3 * (i + 1 + d) + 2 - d), x[i + 1 + d]));
             }
             x[i] = s;
         }
         let (mut w0, mut w1, mut w2) = (x[n - 3], x[n - 2], x[n - 1]);
         for i in (0..n - 3).rev() {
             let mut s = x[i];
-            s = o.sub(s, o.mul(lower[3 * (i + 3)], w2));
-            s = o.sub(s, o.mul(lower[3 * (i + 2) + 1], w1));
-            s = o.sub(s, o.mul(lower[3 * (i + 1) + 2], w0));
+            s = o.sub(s, o.mul(m.lower(3 * (i + 3)), w2));
+            s = o.sub(s, o.mul(m.lower(3 * (i + 2) + 1), w1));
+            s = o.sub(s, o.mul(m.lower(3 * (i + 1) + 2), w0));
             x[i] = s;
             (w0, w1, w2) = (s, w0, w1);
         }
+    }
+}
+
+/// The values of a [`LaneBand`] as the kernel reads them, at the indices of its layout
+/// (`LaneValues`). A trait with `#[inline(always)]` methods, for the same reason as
+/// [`ProductInputs`].
+trait RowValues<O: LaneOps>: Copy {
+    /// `products[k]` of all lanes.
+    fn product(self, k: usize) -> O::V;
+    /// `lower[k]` of all lanes.
+    fn lower(self, k: usize) -> O::V;
+    /// `inv_diag[i]` of all lanes.
+    fn inv_diag(self, i: usize) -> O::V;
+}
+
+/// One value per lane, interleaved.
+struct PerLane<'a, O: LaneOps> {
+    products: &'a [O::V],
+    lower: &'a [O::V],
+    inv_diag: &'a [O::V],
+}
+
+impl<O: LaneOps> Clone for PerLane<'_, O> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<O: LaneOps> Copy for PerLane<'_, O> {}
+
+impl<O: LaneOps> RowValues<O> for PerLane<'_, O> {
+    #[inline(always)]
+    fn product(self, k: usize) -> O::V {
+        self.products[k]
+    }
+    #[inline(always)]
+    fn lower(self, k: usize) -> O::V {
+        self.lower[k]
+    }
+    #[inline(always)]
+    fn inv_diag(self, i: usize) -> O::V {
+        self.inv_diag[i]
+    }
+}
+
+/// One value for all lanes, broadcast as it is read.
+#[derive(Clone, Copy)]
+struct Broadcast<'a, O: LaneOps> {
+    o: O,
+    products: &'a [f64],
+    lower: &'a [f64],
+    inv_diag: &'a [f64],
+}
+
+impl<O: LaneOps> RowValues<O> for Broadcast<'_, O> {
+    #[inline(always)]
+    fn product(self, k: usize) -> O::V {
+        self.o.splat(self.products[k])
+    }
+    #[inline(always)]
+    fn lower(self, k: usize) -> O::V {
+        self.o.splat(self.lower[k])
+    }
+    #[inline(always)]
+    fn inv_diag(self, i: usize) -> O::V {
+        self.o.splat(self.inv_diag[i])
     }
 }
 
@@ -690,7 +845,7 @@ impl LaneBand {
 #[inline(always)]
 fn product_row<O: LaneOps>(
     o: O,
-    products: &[O::V],
+    m: impl RowValues<O>,
     n: usize,
     i: usize,
     p: &[O::V; 8],
@@ -706,7 +861,7 @@ fn product_row<O: LaneOps>(
         } else {
             8 * j + 2 * (6 - d)
         };
-        let (a, b) = (products[at], products[at + 1]);
+        let (a, b) = (m.product(at), m.product(at + 1));
         acc = o.add(acc, o.add(o.mul(a, p[j & 7]), o.mul(b, q[j & 7])));
     }
     o.add(acc, load)
@@ -731,6 +886,8 @@ pub(crate) trait LaneOps: Copy {
     type V: Copy + bytemuck::Pod;
     /// All lanes zero.
     fn zero(self) -> Self::V;
+    /// All lanes `x`.
+    fn splat(self, x: f64) -> Self::V;
     /// `a + b`.
     fn add(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a − b`.
@@ -748,6 +905,10 @@ impl LaneOps for Portable {
     #[inline(always)]
     fn zero(self) -> LaneVector {
         LaneVector::ZERO
+    }
+    #[inline(always)]
+    fn splat(self, x: f64) -> LaneVector {
+        LaneVector::splat(x)
     }
     #[inline(always)]
     fn add(self, a: LaneVector, b: LaneVector) -> LaneVector {
@@ -783,10 +944,14 @@ impl Avx {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx {
     type V = [std::arch::x86_64::__m256d; 2];
-    // SAFETY (all four): an `Avx` exists only when the processor has AVX (`Avx::detect`).
+    // SAFETY (all five): an `Avx` exists only when the processor has AVX (`Avx::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
         unsafe { [std::arch::x86_64::_mm256_setzero_pd(); 2] }
+    }
+    #[inline(always)]
+    fn splat(self, x: f64) -> Self::V {
+        unsafe { [std::arch::x86_64::_mm256_set1_pd(x); 2] }
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {
@@ -822,11 +987,15 @@ impl Avx512 {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;
-    // SAFETY (all four): an `Avx512` exists only when the processor has AVX-512F
+    // SAFETY (all five): an `Avx512` exists only when the processor has AVX-512F
     // (`Avx512::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
         unsafe { std::arch::x86_64::_mm512_setzero_pd() }
+    }
+    #[inline(always)]
+    fn splat(self, x: f64) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_set1_pd(x) }
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {

@@ -227,7 +227,8 @@ fn run_jobs(
     // Bad input is found before any simulation runs (building a case costs microseconds);
     // the same pass gives each run's number of steps.
     let checks = run_parallel(py, jobs.len(), threads, None, |i| {
-        jobs.case(i).map(|c| c.time_steps(speed_kmh))
+        jobs.case(i)
+            .map(|c| rocs::study::batch::JobCost::of(&c, speed_kmh))
     })?;
     let mut costs = Vec::with_capacity(checks.len());
     for (row, check) in checks.into_iter().enumerate() {
@@ -236,10 +237,11 @@ fn run_jobs(
             Err(err) => return Err(errors::CaseError::new_err(format!("row {row}: {err}"))),
         }
     }
-    // Groups of about equal length run in lock-step (as a study hands them out: samples that
-    // change the span length change the length of the run); `order[k]` is the k-th job run.
+    // Groups of about equal length run in lock-step, runs on one rail together (as a study
+    // hands them out: samples that change the span length change the length of the run);
+    // `order[k]` is the k-th job run.
     let mut order: Vec<usize> = (0..jobs.len()).collect();
-    rocs::study::batch::sort_by_cost(&mut order, &costs);
+    rocs::study::batch::lockstep_order(&mut order, &costs);
     let lanes = simulation::LOCKSTEP_LANES;
     let in_order = run_parallel_groups(py, jobs.len(), lanes, threads, progress, |rows| {
         let cases: Result<Vec<(Case, f64)>, CaseError> = rows

@@ -167,7 +167,7 @@ fn run_study(
     // engine hands them out: `order[k]` is the k-th job run.
     let costs = study.job_costs();
     let mut order: Vec<usize> = (0..study.n_jobs()).collect();
-    rocs::study::batch::sort_by_cost(&mut order, &costs);
+    rocs::study::batch::lockstep_order(&mut order, &costs);
     let lanes = rocs::simulation::LOCKSTEP_LANES;
     let results = run_parallel_groups(py, order.len(), lanes, threads, progress, |range| {
         study.evaluate_many(&order[range])

@@ -414,11 +414,41 @@ impl Interaction {
         let mut rail_free = vec![LaneVector::ZERO; n];
         let mut outcome: Vec<Option<Result<(), SolveError>>> = runs.iter().map(|_| None).collect();
         let longest = trains.iter().map(|t| t.n_steps).max().unwrap_or(0);
+        // Lanes whose responses to a unit load are the same bits as an earlier lane's (the
+        // same effective matrix): `same_rail[lane]` lists those earlier lanes.
+        let same_rail: Vec<Vec<usize>> = (0..trains.len())
+            .map(|l| {
+                (0..l)
+                    .filter(|&m| rails[l].same_effective_matrix(&rails[m]))
+                    .collect()
+            })
+            .collect();
         for step in 1..=longest {
             if step == 1 {
                 lanes.solve(&gravity, &mut rail_free);
             } else {
                 lanes.advance_and_solve(&gravity, &mut rail_free);
+            }
+            if Train::starts_batch(step) {
+                // A lane on the same rail as an earlier one, at the same contact points,
+                // takes that lane's unit responses instead of solving them again: the same
+                // inputs give the same bits.
+                for lane in 0..trains.len() {
+                    if outcome[lane].is_some() {
+                        continue;
+                    }
+                    let (before, rest) = trains.split_at_mut(lane);
+                    let train = &mut rest[0];
+                    train.locate_batch(step);
+                    let donor = same_rail[lane]
+                        .iter()
+                        .map(|&m| &before[m])
+                        .find(|d| d.batch_start() == Some(step) && d.same_contact_points(train));
+                    match donor {
+                        Some(donor) => train.adopt_batch(step, donor),
+                        None => train.solve_batch(step, &rails[lane]),
+                    }
+                }
             }
             let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut rail_free);
             for (lane, (train, done)) in trains.iter_mut().zip(&mut outcome).enumerate() {
@@ -509,6 +539,7 @@ impl<'a> Train<'a> {
                     unit_supports: std::array::from_fn(|_| 0..0),
                     ahead: [(0.0, (([None; 4], [0.0; 4]), Interior::default())); UNIT_BATCH],
                     slot: 0,
+                    batch_start: None,
                 })
             })
             .collect::<Result<Vec<_>, SolveError>>()?;
@@ -580,6 +611,89 @@ impl<'a> Train<'a> {
         })
     }
 
+    /// Whether step `step` begins a batch of [`UNIT_BATCH`] steps whose unit responses are
+    /// solved together.
+    fn starts_batch(step: usize) -> bool {
+        (step - 1).is_multiple_of(UNIT_BATCH)
+    }
+
+    /// The step whose batch of unit responses the train holds (all its pantographs' are solved
+    /// together), if any.
+    fn batch_start(&self) -> Option<usize> {
+        self.units[0].batch_start
+    }
+
+    /// The contact points of the batch beginning at `step`: the position of each pantograph at
+    /// this step and the next [`UNIT_BATCH`] − 1, and the rail's interpolation and interior
+    /// there (they depend on the position only).
+    fn locate_batch(&mut self, step: usize) {
+        let this = self.interaction;
+        for (c, u) in this.collectors.iter().zip(self.units.iter_mut()) {
+            for (r, ahead) in u.ahead.iter_mut().enumerate() {
+                let t = (step + r) as f64 * self.dt;
+                let x = (c.start + self.speed * t).min(self.length);
+                *ahead = (x, this.rail.point(x));
+            }
+        }
+    }
+
+    /// Whether `other` has located the same contact points, bit for bit.
+    fn same_contact_points(&self, other: &Train<'_>) -> bool {
+        let bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let same =
+            |(x, ((eqs, weights), interior)): &(f64, (Interpolation, Interior)),
+             (y, ((eqs_2, weights_2), interior_2)): &(f64, (Interpolation, Interior))| {
+                bits(*x, *y)
+                    && eqs == eqs_2
+                    && weights.iter().zip(weights_2).all(|(a, b)| bits(*a, *b))
+                    && interior.element == interior_2.element
+                    && bits(interior.xi, interior_2.xi)
+                    && bits(interior.compliance, interior_2.compliance)
+                    && bits(interior.sag, interior_2.sag)
+            };
+        self.units.len() == other.units.len()
+            && (self.units.iter().zip(&other.units))
+                .all(|(u, v)| u.ahead.iter().zip(&v.ahead).all(|(a, b)| same(a, b)))
+    }
+
+    /// Solves the rail's responses to a unit contact force at the located points of the batch
+    /// beginning at `step`, side by side.
+    fn solve_batch(&mut self, step: usize, rail: &NewmarkSystem<'_>) {
+        for u in &mut self.units {
+            let rows: [std::ops::Range<usize>; UNIT_BATCH] = std::array::from_fn(|r| {
+                let (eqs, weights) = u.ahead[r].1 .0;
+                let unit = &mut u.rail_units[r];
+                unit[u.unit_supports[r].clone()].fill(0.0);
+                scatter(&eqs, &weights, 1.0, unit);
+                let loaded = eqs.iter().flatten();
+                let (lo, hi) = (
+                    *loaded.clone().min().expect("a free DOF"),
+                    *loaded.max().expect("a free DOF"),
+                );
+                lo..hi + 1
+            });
+            u.unit_supports =
+                rail.solve_local_many(u.rail_units.each_mut().map(|v| v.as_mut_slice()), rows);
+            u.batch_start = Some(step);
+        }
+    }
+
+    /// Takes the unit responses of the batch beginning at `step` from `donor`, which has the
+    /// same effective matrix and the same contact points: what [`Train::solve_batch`] would
+    /// give, bit for bit, without solving.
+    fn adopt_batch(&mut self, step: usize, donor: &Train<'_>) {
+        for (u, d) in self.units.iter_mut().zip(&donor.units) {
+            for r in 0..UNIT_BATCH {
+                let unit = &mut u.rail_units[r];
+                unit[u.unit_supports[r].clone()].fill(0.0);
+                let rows = d.unit_supports[r].clone();
+                unit[rows.clone()].copy_from_slice(&d.rail_units[r][rows]);
+            }
+            u.unit_supports = d.unit_supports.clone();
+            u.batch_start = Some(step);
+        }
+    }
+
     /// Step `step` (`t = step Δt`): `rail_free` holds the rail's solution for the known loads
     /// `K̂⁻¹ r̂` (value `i` at `rail_free[i · stride + lane]`, `(stride, lane)` = `lanes`); adds
     /// the contact forces' response to it, advances the pantographs, checks and records.
@@ -594,6 +708,11 @@ impl<'a> Train<'a> {
         let (stride, lane) = lanes;
         let at_row = |i: usize| i * stride + lane;
         let np = this.collectors.len();
+        let t = step as f64 * self.dt;
+        if Self::starts_batch(step) && self.batch_start() != Some(step) {
+            self.locate_batch(step);
+            self.solve_batch(step, rail);
+        }
         let (at, interiors, positions, forces, units) = (
             &mut self.at,
             &mut self.interiors,
@@ -601,30 +720,8 @@ impl<'a> Train<'a> {
             &mut self.forces,
             &mut self.units,
         );
-        let t = step as f64 * self.dt;
-        for (k, (c, u)) in this.collectors.iter().zip(units.iter_mut()).enumerate() {
-            // The rail's responses to a unit contact force, for this step and the next
-            // UNIT_BATCH − 1 (they depend on the position only), solved side by side.
+        for (k, u) in units.iter_mut().enumerate() {
             u.slot = (step - 1) % UNIT_BATCH;
-            if u.slot == 0 {
-                let rows: [std::ops::Range<usize>; UNIT_BATCH] = std::array::from_fn(|r| {
-                    let t = (step + r) as f64 * self.dt;
-                    let x = (c.start + self.speed * t).min(self.length);
-                    u.ahead[r] = (x, this.rail.point(x));
-                    let (eqs, weights) = u.ahead[r].1 .0;
-                    let unit = &mut u.rail_units[r];
-                    unit[u.unit_supports[r].clone()].fill(0.0);
-                    scatter(&eqs, &weights, 1.0, unit);
-                    let loaded = eqs.iter().flatten();
-                    let (lo, hi) = (
-                        *loaded.clone().min().expect("a free DOF"),
-                        *loaded.max().expect("a free DOF"),
-                    );
-                    lo..hi + 1
-                });
-                u.unit_supports =
-                    rail.solve_local_many(u.rail_units.each_mut().map(|v| v.as_mut_slice()), rows);
-            }
             let (x, (interpolation, interior)) = u.ahead[u.slot];
             (positions[k], at[k], interiors[k]) = (x, interpolation, interior);
             u.pan.predict_into(&u.pan_load, &mut u.pan_free);
@@ -769,6 +866,8 @@ struct Unit<'a> {
     /// interior deflection there.
     ahead: [(f64, (Interpolation, Interior)); UNIT_BATCH],
     slot: usize,
+    /// The step at which the batch held in `rail_units` begins.
+    batch_start: Option<usize>,
 }
 
 /// The equations and weights of the rail's vertical displacement at a point.
@@ -979,5 +1078,77 @@ mod tests {
             Interaction::run_lockstep(&runs)[3].is_err(),
             "the last lane blows up"
         );
+    }
+
+    /// Runs on one rail share it in lock-step: the group stores the rail once when all lanes
+    /// have it (`NewmarkLanes::is_shared`), and a lane at the same contact points as an
+    /// earlier one on the same rail takes its unit responses. Every lane must still give, bit
+    /// for bit, the run alone: lanes with other pantographs at the same speed (sharing), at
+    /// other speeds and with a second pantograph (not sharing), in a group of one rail and in a
+    /// group where only some lanes share a rail.
+    #[test]
+    fn lockstep_runs_on_one_rail_share_it_and_equal_runs_alone_bit_for_bit() {
+        let base = short_line();
+        let pantograph = |f: &dyn Fn(&mut Case)| {
+            let mut c = base.clone();
+            f(&mut c);
+            c
+        };
+        let cases = [
+            base.clone(),
+            pantograph(&|c| c.pantograph.masses[0] *= 1.3),
+            pantograph(&|c| c.pantograph.dampings[1] *= 0.5),
+            pantograph(&|c| c.pantograph.static_force *= 1.2),
+            pantograph(&|c| {
+                let mut trailing = c.pantograph.clone();
+                trailing.distance = 20.0;
+                c.trailing.push(trailing);
+            }),
+            pantograph(&|c| c.rail.bending_stiffness *= 1.3),
+        ];
+        let interactions: Vec<Interaction> =
+            cases.iter().map(|c| Interaction::new(c).unwrap()).collect();
+        let window = cases[0].evaluation_window();
+        let avg = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let run = |i: usize, kmh: f64| (&interactions[i], kmh / 3.6, avg, window);
+        // The precondition of sharing unit responses holds where it should.
+        let (a, b) = (run(0, 120.0), run(1, 120.0));
+        let mut trains = [a, b].map(|(i, v, s, w)| Train::new(i, v, s, w).unwrap());
+        trains.iter_mut().for_each(|t| t.locate_batch(1));
+        assert!(trains[0].same_contact_points(&trains[1]));
+        let mut other_speed = Train::new(run(2, 90.0).0, 90.0 / 3.6, avg, window).unwrap();
+        other_speed.locate_batch(1);
+        assert!(!trains[0].same_contact_points(&other_speed));
+        let one_rail = [
+            run(0, 120.0),
+            run(1, 120.0),
+            run(2, 120.0),
+            run(3, 90.0),
+            run(4, 120.0),
+            run(1, 150.0),
+            run(3, 120.0),
+            run(2, 150.0),
+        ];
+        let mixed = [
+            run(5, 120.0),
+            run(0, 120.0),
+            run(1, 120.0),
+            run(5, 90.0),
+            run(2, 120.0),
+        ];
+        for (group, shared) in [(&one_rail[..], true), (&mixed[..], false)] {
+            let systems: Vec<NewmarkSystem<'_>> = (0..LANES)
+                .map(|l| {
+                    let (i, _, s, _) = group[l.min(group.len() - 1)];
+                    NewmarkSystem::at_rest(&i.rail.structure, s, i.standstill.clone()).unwrap()
+                })
+                .collect();
+            let lanes = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
+            assert_eq!(lanes.is_shared(), shared);
+            let together = Interaction::run_lockstep(group);
+            for (&(i, v, s, w), got) in group.iter().zip(together) {
+                assert_eq!(bits(&i.run(v, s, w).unwrap()), bits(&got.unwrap()));
+            }
+        }
     }
 }

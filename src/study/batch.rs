@@ -437,19 +437,91 @@ pub struct BatchOptions<'a> {
     pub resume: bool,
     /// Run only this slice.
     pub shard: Option<Shard>,
-    /// The cost of each job (for a study: its number of time steps, [`Study::job_costs`]):
-    /// jobs are handed out in increasing cost, so that the runs of a lock-step group last
-    /// about equally long; `None`: in job order. Only the order of work changes, never a
+    /// The cost of each job ([`Study::job_costs`]): jobs are handed out in the order of
+    /// [`lockstep_order`]; `None`: in job order. Only the order of work changes, never a
     /// result.
     ///
     /// [`Study::job_costs`]: super::plan::Study::job_costs
-    pub costs: Option<&'a [f64]>,
+    pub costs: Option<&'a [JobCost]>,
 }
 
-/// Sorts `jobs` by `costs[job]`, ties in job order: the order in which a study hands out its
-/// jobs (see [`BatchOptions::costs`]).
-pub fn sort_by_cost(jobs: &mut [usize], costs: &[f64]) {
-    jobs.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+/// What a job costs, and which jobs may share their rail in lock-step: the engine's order of
+/// work ([`lockstep_order`]). Only the order of work depends on it, never a result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JobCost {
+    /// Number of time steps.
+    pub steps: f64,
+    /// A fingerprint of what makes the rail's matrices: jobs with the same one have the same
+    /// rail (a collision only costs time: the lock-step kernel shares a rail only when the
+    /// matrices are the same bits, [`crate::linalg::LaneBand`]).
+    pub rail: u64,
+}
+
+impl JobCost {
+    /// The cost of running `case` at `speed_kmh`. The rail's fingerprint hashes the line, the
+    /// rail, the supports, the damping and the Newmark settings at that speed (their `Debug`
+    /// text, which writes every number so that it reads back exactly), not the pantographs.
+    pub fn of(case: &crate::case::Case, speed_kmh: f64) -> Self {
+        use std::hash::{Hash, Hasher};
+        let s = &case.simulation;
+        let text = format!(
+            "{:?}",
+            (
+                &case.line,
+                &case.rail,
+                &case.supports,
+                &case.damping,
+                case.time_step(speed_kmh),
+                s.newmark_gamma,
+                s.newmark_beta,
+            )
+        );
+        // SipHash with fixed keys: the same fingerprint in every process.
+        let mut hasher = std::hash::DefaultHasher::new();
+        text.hash(&mut hasher);
+        Self {
+            steps: case.time_steps(speed_kmh),
+            rail: hasher.finish(),
+        }
+    }
+}
+
+/// Orders `jobs` for the engine, whose groups of work are consecutive chunks of [`JOB_GROUP`]:
+/// by number of steps, ties in job order (so that the runs of a group last about equally
+/// long), except that jobs of the same length on the same rail (a study's samples that change
+/// only the pantograph) fill whole chunks first, so that a group stores its one rail once
+/// and its runs share their unit responses (see [`crate::simulation::run_many`]). The chunks
+/// stay in increasing length; a chunk of fewer than [`JOB_GROUP`] comes last.
+pub fn lockstep_order(jobs: &mut Vec<usize>, costs: &[JobCost]) {
+    jobs.sort_by(|&a, &b| costs[a].steps.total_cmp(&costs[b].steps).then(a.cmp(&b)));
+    let mut chunks: Vec<Vec<usize>> = Vec::new();
+    let mut rest: Vec<usize> = Vec::new();
+    for same_length in jobs.chunk_by(|&a, &b| costs[a].steps == costs[b].steps) {
+        // Jobs on one rail, in order of first appearance.
+        let mut rails: Vec<(u64, Vec<usize>)> = Vec::new();
+        for &job in same_length {
+            match rails.iter_mut().find(|(r, _)| *r == costs[job].rail) {
+                Some((_, list)) => list.push(job),
+                None => rails.push((costs[job].rail, vec![job])),
+            }
+        }
+        let mut left = Vec::new();
+        for (_, list) in rails {
+            let whole = list.len() / JOB_GROUP * JOB_GROUP;
+            chunks.extend(list[..whole].chunks(JOB_GROUP).map(<[usize]>::to_vec));
+            left.extend_from_slice(&list[whole..]);
+        }
+        left.sort_unstable();
+        rest.extend(left);
+    }
+    chunks.extend(rest.chunks(JOB_GROUP).map(<[usize]>::to_vec));
+    // Stable: a short chunk (the last of `rest`) stays behind the chunks of its length.
+    chunks.sort_by(|a, b| {
+        (a.len() < JOB_GROUP)
+            .cmp(&(b.len() < JOB_GROUP))
+            .then(costs[a[0]].steps.total_cmp(&costs[b[0]].steps))
+    });
+    *jobs = chunks.concat();
 }
 
 /// Runs the jobs `0..jobs` of the study `spec` (those of `options.shard`), skipping those
@@ -522,7 +594,7 @@ where
         .filter(|&j| options.shard.is_none_or(|s| s.contains(j)) && !finished[j])
         .collect();
     if let Some(costs) = options.costs {
-        sort_by_cost(&mut pending, costs);
+        lockstep_order(&mut pending, costs);
     }
     let total = done.len() + pending.len();
     progress(done.len(), total);
@@ -743,7 +815,12 @@ mod tests {
         let dir = scratch("costs");
         let jobs = 2 * JOB_GROUP + 3;
         // Costs in an order unrelated to the job numbers: job j costs (5 j) mod jobs.
-        let costs: Vec<f64> = (0..jobs).map(|j| ((5 * j) % jobs) as f64).collect();
+        let costs: Vec<JobCost> = (0..jobs)
+            .map(|j| JobCost {
+                steps: ((5 * j) % jobs) as f64,
+                rail: j as u64,
+            })
+            .collect();
         let seen = Mutex::new(Vec::new());
         let options = BatchOptions {
             costs: Some(&costs),
@@ -763,13 +840,66 @@ mod tests {
         )
         .unwrap();
         let mut groups = seen.into_inner().unwrap();
-        groups.sort_by(|a, b| costs[a[0]].total_cmp(&costs[b[0]]));
-        let handed: Vec<f64> = groups.iter().flatten().map(|&j| costs[j]).collect();
+        groups.sort_by(|a, b| costs[a[0]].steps.total_cmp(&costs[b[0]].steps));
+        let handed: Vec<f64> = groups.iter().flatten().map(|&j| costs[j].steps).collect();
         let expected: Vec<f64> = (0..jobs).map(|c| c as f64).collect();
         assert_eq!(handed, expected, "groups of consecutive costs");
         assert!(groups.iter().all(|g| g.len() <= JOB_GROUP));
         let order: Vec<usize> = records.iter().map(|r| r.job).collect();
         assert_eq!(order, (0..jobs).collect::<Vec<_>>());
+    }
+
+    /// Jobs of one length on one rail fill whole chunks of [`JOB_GROUP`]; the others follow
+    /// by length and job; every job is handed out once; a short chunk comes last.
+    #[test]
+    fn jobs_on_one_rail_fill_whole_groups() {
+        // 30 jobs: lengths 2 and 1 alternate in blocks of 10; rails: job j on rail j % 3 for
+        // the first 20, its own for the rest.
+        let costs: Vec<JobCost> = (0..30)
+            .map(|j| JobCost {
+                steps: if (j / 10) % 2 == 0 { 2.0 } else { 1.0 },
+                rail: if j < 20 {
+                    (j % 3) as u64
+                } else {
+                    100 + j as u64
+                },
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..30).rev().collect();
+        lockstep_order(&mut order, &costs);
+        let mut all = order.clone();
+        all.sort_unstable();
+        assert_eq!(all, (0..30).collect::<Vec<_>>(), "every job once");
+        let chunks: Vec<&[usize]> = order.chunks(JOB_GROUP).collect();
+        let whole_on_one_rail: Vec<&[usize]> = chunks
+            .iter()
+            .copied()
+            .filter(|c| c.len() == JOB_GROUP && c.iter().all(|&j| costs[j] == costs[c[0]]))
+            .collect();
+        // Length 1 (jobs 10..20): rails 0, 1, 2 hold 3, 4, 3 jobs; length 2 (jobs 0..10 and
+        // 20..30): at most 4 on one rail. No rail has a whole chunk.
+        assert!(whole_on_one_rail.is_empty());
+        // Now 10 jobs of one length on one rail.
+        let costs: Vec<JobCost> = (0..30)
+            .map(|j| JobCost {
+                steps: if j % 2 == 0 { 2.0 } else { 1.0 },
+                rail: if j % 2 == 0 && j < 20 { 7 } else { j as u64 },
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..30).collect();
+        lockstep_order(&mut order, &costs);
+        let chunks: Vec<&[usize]> = order.chunks(JOB_GROUP).collect();
+        // The 10 even jobs below 20 share rail 7 and length 2: one whole chunk of the first 8.
+        assert!(
+            chunks.contains(&&[0, 2, 4, 6, 8, 10, 12, 14][..]),
+            "{chunks:?}"
+        );
+        // By length: the odd jobs (length 1) first, then the rest of length 2 in job order.
+        assert_eq!(chunks[0], &[1, 3, 5, 7, 9, 11, 13, 15]);
+        assert_eq!(chunks[1], &[17, 19, 21, 23, 25, 27, 29, 16]);
+        assert_eq!(chunks.len(), 4);
+        assert_eq!(chunks[3], &[18, 20, 22, 24, 26, 28], "the short chunk last");
+        assert_eq!(chunks[2], &[0, 2, 4, 6, 8, 10, 12, 14]);
     }
 
     #[test]

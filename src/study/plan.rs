@@ -237,19 +237,26 @@ impl Study {
         &self.samples[sample]
     }
 
-    /// The number of time steps of every job (0 where its case is invalid): what it costs.
-    /// The engine hands out jobs in this order, so that the runs of a lock-step group last
-    /// about equally long (a sample that changes the span length changes the run's length).
-    pub fn job_costs(&self) -> Vec<f64> {
+    /// What every job costs (0 steps where its case is invalid) and its rail's fingerprint:
+    /// the engine hands out jobs in [`batch::lockstep_order`], so that the runs of a lock-step
+    /// group last about equally long (a sample that changes the span length changes the run's
+    /// length) and runs on one rail share a group.
+    ///
+    /// [`batch::lockstep_order`]: super::batch::lockstep_order
+    pub fn job_costs(&self) -> Vec<super::batch::JobCost> {
         use rayon::prelude::*;
         let n_speeds = self.speeds().len();
         (0..self.n_jobs())
             .into_par_iter()
             .map(|job| {
                 let (sample, speed) = (job / n_speeds, self.speeds()[job % n_speeds]);
-                self.space()
-                    .case(&self.tree, &self.values(sample))
-                    .map_or(0.0, |c| c.time_steps(speed))
+                self.space().case(&self.tree, &self.values(sample)).map_or(
+                    super::batch::JobCost {
+                        steps: 0.0,
+                        rail: 0,
+                    },
+                    |c| super::batch::JobCost::of(&c, speed),
+                )
             })
             .collect()
     }
