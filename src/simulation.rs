@@ -45,7 +45,8 @@ pub struct SpeedSummary {
     /// Largest upward displacement of a support in the window (see [`History`]) \[m\].
     #[serde(rename = "max_support_uplift_m")]
     pub max_support_uplift: Option<f64>,
-    /// Time steps of the run.
+    /// Time steps of the run (a study's runs stop once the statistics are final:
+    /// [`Extent::Statistics`]).
     pub time_steps: usize,
     /// The pantograph's pre-load, the standstill contact force \[N\], when the static force is
     /// referenced to the window mean (absent otherwise: it is the static force).
@@ -113,7 +114,7 @@ pub fn run_with(
 ) -> Result<Run, SimulationError> {
     let window_m = case.evaluation_window();
     let settings = newmark_settings(case, speed_kmh)?;
-    let history = interaction.run(speed_kmh / 3.6, settings, window_m)?;
+    let history = interaction.run(speed_kmh / 3.6, settings, window_m, f64::INFINITY)?;
     finish(case, interaction, history, settings, speed_kmh)
 }
 
@@ -200,25 +201,86 @@ pub fn run(case: &Case, speed_kmh: f64) -> Result<Run, SimulationError> {
 /// Runs in lock-step together (see [`Interaction::run_lockstep`]).
 pub const LOCKSTEP_LANES: usize = crate::linalg::LANES;
 
+/// How far a run goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Extent {
+    /// To the end of the line: the whole history, as [`run`].
+    Line,
+    /// Until the statistics of every pantograph are final ([`statistics_end`]): the same
+    /// summary as the whole run's but for [`SpeedSummary::time_steps`], and a shorter
+    /// history. What studies use: the part of the line after the evaluation window (a third
+    /// of the reference case) cannot change the statistics, so it is not simulated.
+    Statistics,
+}
+
+/// Decay of the zero-phase filter's memory at which [`statistics_end`] cuts a run: what the
+/// cut-off part contributes to the filtered force in the window is below `1e-20` of the
+/// force's size, far below the rounding of the force itself (`2.2e-16` of it). About 0.95 s
+/// for the default 4th-order 20 Hz filter.
+const FILTER_MEMORY_DECAY: f64 = 1e-20;
+
+/// The position of the first pantograph \[m\] from which the statistics of a run of `case` at
+/// `speed_kmh` no longer change: the last pantograph (`d` behind the first) has left the
+/// evaluation window, plus, with the zero-phase filter, the distance run while the filter
+/// forgets ([`LowPass::memory_samples`] at [`FILTER_MEMORY_DECAY`]: its backward pass carries
+/// later samples into the window). With the causal filter, one step past the window. Also
+/// past the uplift window, which is the evaluation window. `f64::INFINITY` when the filter
+/// never forgets.
+///
+/// A run cut there gives the whole run's statistics to rounding: the raw forces are the same
+/// bits, and the filtered ones differ by the backward pass's rounding noise (measured: at most
+/// 1.6e-14 relative in any statistic, on the reference case at 60 to 250 km/h, with two
+/// pantographs, with the causal filter and on the metro line; `tests/library.rs`).
+pub fn statistics_end(case: &Case, speed_kmh: f64) -> Result<f64, SimulationError> {
+    let dt = case.time_step(speed_kmh);
+    let step_m = speed_kmh / 3.6 * dt;
+    let last = case.pantographs().map(|p| p.distance).fold(0.0, f64::max);
+    let memory = match case.evaluation.filter {
+        FilterKind::Causal => Some(1),
+        FilterKind::ZeroPhase => LowPass::butterworth(
+            case.evaluation.filter_order,
+            case.evaluation.filter_cutoff,
+            1.0 / dt,
+        )?
+        .memory_samples(FILTER_MEMORY_DECAY)
+        .map(|n| n + 1),
+    };
+    Ok(memory.map_or(f64::INFINITY, |n| {
+        case.evaluation_window().1 + last + n as f64 * step_m
+    }))
+}
+
 /// Simulates each `(case, speed_kmh)` of `runs`, several at a time in lock-step
 /// ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group): the results are those of
 /// [`run`] for each, bit for bit, in the order of `runs`, and cost less (about 2.4 × less per run on
 /// the reference case, measured by `cargo bench --bench simulate -- study_runs_per_core`).
 /// Single-threaded, like [`run`]; a study parallelises over groups.
-pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
+pub fn run_many(runs: &[(Case, f64)], extent: Extent) -> Vec<Result<Run, SimulationError>> {
     // Everything that can fail before the time loop, per run.
-    let prepared: Vec<Result<(Interaction, NewmarkSettings), SimulationError>> = runs
+    let prepared: Vec<Result<(Interaction, NewmarkSettings, f64), SimulationError>> = runs
         .iter()
-        .map(|(case, v)| Ok((Interaction::new(case)?, newmark_settings(case, *v)?)))
+        .map(|(case, v)| {
+            let end_m = match extent {
+                Extent::Line => f64::INFINITY,
+                Extent::Statistics => statistics_end(case, *v)?,
+            };
+            Ok((Interaction::new(case)?, newmark_settings(case, *v)?, end_m))
+        })
         .collect();
     let mut histories: Vec<Option<Result<History, SolveError>>> =
         runs.iter().map(|_| None).collect();
     let ready: Vec<usize> = (0..runs.len()).filter(|&k| prepared[k].is_ok()).collect();
     for group in ready.chunks(LOCKSTEP_LANES) {
         let request = |k: usize| {
-            let (interaction, settings) = prepared[k].as_ref().expect("ready");
+            let (interaction, settings, end_m) = prepared[k].as_ref().expect("ready");
             let (case, v) = &runs[k];
-            (interaction, v / 3.6, *settings, case.evaluation_window())
+            (
+                interaction,
+                v / 3.6,
+                *settings,
+                case.evaluation_window(),
+                *end_m,
+            )
         };
         let requests: Vec<_> = group.iter().map(|&k| request(k)).collect();
         for (&k, h) in group.iter().zip(Interaction::run_lockstep(&requests)) {
@@ -230,7 +292,7 @@ pub fn run_many(runs: &[(Case, f64)]) -> Vec<Result<Run, SimulationError>> {
         .zip(histories)
         .zip(runs)
         .map(|((p, h), (case, v))| {
-            let (interaction, settings) = p?;
+            let (interaction, settings, _) = p?;
             let history = h.expect("every ready run ran")?;
             finish(case, &interaction, history, settings, *v)
         })

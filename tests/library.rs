@@ -246,3 +246,79 @@ fn time_steps_estimate_the_length_of_a_run() {
         );
     }
 }
+
+/// A study's run stops once its statistics are final (`Extent::Statistics`: the last
+/// pantograph out of the window plus the zero-phase filter's memory), and gives the whole run's
+/// summary but for its number of steps, to 1e-12 relative as issue 12 requires of a faster
+/// method: on the full reference case at the paper's speeds and beyond, with a second
+/// pantograph, with the causal filter, and on the metro line. The raw contact forces are the
+/// same bits; the filter's backward pass starts from another end, and its recursion (poles at
+/// 0.976) keeps the difference at the level of its rounding noise instead of letting it decay
+/// to zero: measured, at most 1.6e-14 relative. Cut where the filter has forgotten only to
+/// 1e-3 instead of 1e-20, the mean at 60 km/h moves by 7e-9 relative: the test can fail.
+#[test]
+fn a_study_run_stops_when_its_statistics_are_final_with_the_whole_runs_statistics() {
+    use rocs::simulation::{self, Extent};
+    let reference = CaseTree::reference();
+    let with = |sets: &[&str]| {
+        let mut t = reference.clone();
+        for s in sets {
+            t.set_assignment(s).unwrap();
+        }
+        t.build().unwrap()
+    };
+    let metro = CaseTree::from_file(std::path::Path::new("examples/cases/metro.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
+    let runs = [
+        (with(&[]), 60.0),
+        (with(&[]), 90.0),
+        (with(&[]), 120.0),
+        (with(&[]), 150.0),
+        (with(&[]), 250.0),
+        (
+            with(&["pantograph.trailing = [{ distance = 40.0 }]"]),
+            120.0,
+        ),
+        (with(&["evaluation.filter = \"causal\""]), 120.0),
+        (metro, 120.0),
+    ];
+    let cut = simulation::run_many(&runs, Extent::Statistics);
+    let mut worst = 0.0f64;
+    for ((case, v), cut) in runs.iter().zip(cut) {
+        let whole = simulation::run(case, *v).unwrap().summary;
+        let cut = cut.unwrap().summary;
+        let end = simulation::statistics_end(case, *v).unwrap();
+        assert!(
+            end < case.line.length(),
+            "{} at {v}: ends at {end} m",
+            case.name
+        );
+        assert!(cut.time_steps < whole.time_steps);
+        let numbers = |s: &rocs::simulation::SpeedSummary| -> Vec<f64> {
+            let mut s = s.clone();
+            s.time_steps = 0;
+            let text = serde_json::to_string(&s).unwrap();
+            fn walk(v: &serde_json::Value, out: &mut Vec<f64>) {
+                match v {
+                    serde_json::Value::Number(n) => out.push(n.as_f64().unwrap()),
+                    serde_json::Value::Array(a) => a.iter().for_each(|v| walk(v, out)),
+                    serde_json::Value::Object(o) => o.values().for_each(|v| walk(v, out)),
+                    _ => {}
+                }
+            }
+            let mut out = Vec::new();
+            walk(&serde_json::from_str(&text).unwrap(), &mut out);
+            out
+        };
+        let (a, b) = (numbers(&cut), numbers(&whole));
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(&b) {
+            let rel = if x == y { 0.0 } else { (x - y).abs() / y.abs() };
+            worst = worst.max(rel);
+            assert!(rel <= 1e-12, "{} at {v} km/h: {x} against {y}", case.name);
+        }
+    }
+    eprintln!("largest relative difference: {worst:e}");
+}

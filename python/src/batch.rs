@@ -250,7 +250,7 @@ fn run_jobs(
             .collect();
         match cases {
             Err(e) => rows.map(|_| Err(e.to_string())).collect(),
-            Ok(cases) => simulation::run_many(&cases)
+            Ok(cases) => simulation::run_many(&cases, simulation::Extent::Statistics)
                 .into_iter()
                 .map(|r| {
                     r.map(|r| r.summary)

@@ -203,6 +203,39 @@ impl LowPass {
         &self.sections
     }
 
+    /// Number of samples after which the filter's free response (what an initial state
+    /// becomes with no input) has shrunk by at least `decay` (`0 < decay < 1`): `⌈ln decay /
+    /// ln r⌉` for its largest pole modulus `r` (the roots of `z² + a1 z + a2` of every
+    /// section). `None` if a pole is on or outside the unit circle (the filter never forgets).
+    ///
+    /// The backward pass of [`LowPass::filtfilt`] carries what follows a sample into it this
+    /// way, so a record cut this many samples after a sample gives that sample's filtered value
+    /// to within `decay` of the signal's size. For cascaded sections the decay is at worst a
+    /// small polynomial factor slower, which a tiny `decay` covers.
+    pub fn memory_samples(&self, decay: f64) -> Option<usize> {
+        let r = self
+            .sections
+            .iter()
+            .map(|s| {
+                let (a1, a2) = (s[4], s[5]);
+                let disc = a1 * a1 - 4.0 * a2;
+                if disc < 0.0 {
+                    a2.sqrt()
+                } else {
+                    let q = disc.sqrt();
+                    ((-a1 + q) / 2.0).abs().max(((-a1 - q) / 2.0).abs())
+                }
+            })
+            .fold(0.0f64, f64::max);
+        (r < 1.0 && decay > 0.0 && decay < 1.0).then(|| {
+            if r == 0.0 {
+                1
+            } else {
+                (decay.ln() / r.ln()).ceil() as usize
+            }
+        })
+    }
+
     /// Number of samples `filtfilt` adds at each end (SciPy's default
     /// `padlen`): `3 · (2·n_sections + 1 − min(#{b2 = 0}, #{a2 = 0}))`.
     ///

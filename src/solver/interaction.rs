@@ -339,9 +339,10 @@ impl Interaction {
         Ok(preload)
     }
 
-    /// Runs the train from its start at `speed` [m/s] until the first pantograph reaches the
-    /// end of the rail. `uplift_window` `[start, end)` \[m\] selects the supports and the time
-    /// for [`History::max_support_uplift`].
+    /// Runs the train from its start at `speed` [m/s] until the first pantograph reaches
+    /// `end_m` \[m\] or the end of the rail, whichever comes first (`f64::INFINITY`: the end of
+    /// the rail). `uplift_window` `[start, end)` \[m\] selects the supports and the time for
+    /// [`History::max_support_uplift`].
     ///
     /// Per step: one rail predictor and full band solve `K̂ u* = r̂`; per pantograph `k`, its
     /// position `x_k = x_k0 + v t`, the local solve `K̂ s_k = N(x_k)` and its own predictor
@@ -354,10 +355,11 @@ impl Interaction {
         speed: f64,
         settings: NewmarkSettings,
         uplift_window: (f64, f64),
+        end_m: f64,
     ) -> Result<History, SolveError> {
         let mut rail =
             NewmarkSystem::at_rest(&self.rail.structure, settings, self.standstill.clone())?;
-        let mut train = Train::new(self, speed, settings, uplift_window)?;
+        let mut train = Train::new(self, speed, settings, uplift_window, end_m)?;
         let gravity = &self.rail.structure.gravity_load;
         let mut rail_free = vec![0.0; self.standstill.len()];
         for step in 1..=train.n_steps {
@@ -370,7 +372,7 @@ impl Interaction {
     }
 
     /// Runs up to [`LANES`] trains, each on its own interaction with its own speed, Newmark
-    /// settings and uplift window, in lock-step (see [`NewmarkLanes`]); returns what
+    /// settings, uplift window and end, in lock-step (see [`NewmarkLanes`]); returns what
     /// [`Interaction::run`] returns for each, bit for bit, in the order of `runs`.
     ///
     /// The lanes may differ in everything but the rail's number of unknowns (matrices,
@@ -380,22 +382,26 @@ impl Interaction {
     /// other instead when the rails differ in size, or when there are too few of them for
     /// lock-step to pay ([`NewmarkLanes::pays_for`]).
     pub fn run_lockstep(
-        runs: &[(&Interaction, f64, NewmarkSettings, (f64, f64))],
+        runs: &[(&Interaction, f64, NewmarkSettings, (f64, f64), f64)],
     ) -> Vec<Result<History, SolveError>> {
-        let one_by_one = || runs.iter().map(|&(i, v, s, w)| i.run(v, s, w)).collect();
+        let one_by_one = || {
+            runs.iter()
+                .map(|&(i, v, s, w, e)| i.run(v, s, w, e))
+                .collect()
+        };
         if runs.len() > LANES || !NewmarkLanes::pays_for(runs.len()) {
             return one_by_one();
         }
         let lane = |l: usize| runs[l.min(runs.len() - 1)];
         let rails: Result<Vec<NewmarkSystem<'_>>, SolveError> = (0..LANES)
             .map(|l| {
-                let (i, _, s, _) = lane(l);
+                let (i, _, s, _, _) = lane(l);
                 NewmarkSystem::at_rest(&i.rail.structure, s, i.standstill.clone())
             })
             .collect();
         let trains: Result<Vec<Train<'_>>, SolveError> = runs
             .iter()
-            .map(|&(i, v, s, w)| Train::new(i, v, s, w))
+            .map(|&(i, v, s, w, e)| Train::new(i, v, s, w, e))
             .collect();
         let (Ok(rails), Ok(mut trains)) = (rails, trains) else {
             return one_by_one();
@@ -501,12 +507,13 @@ impl<'a> Train<'a> {
         speed: f64,
         settings: NewmarkSettings,
         uplift_window: (f64, f64),
+        end_m: f64,
     ) -> Result<Self, SolveError> {
         let this = interaction;
         let dt = settings.time_step();
         let length = *this.rail.mesh.node_x.last().expect("a mesh has nodes");
         let lead = &this.collectors[0];
-        let n_steps = ((length - lead.start) / (speed * dt) + 1e-9).floor() as usize;
+        let n_steps = ((end_m.min(length) - lead.start) / (speed * dt) + 1e-9).floor() as usize;
         let blow_up_limit = this
             .rail
             .mesh
@@ -1066,8 +1073,8 @@ mod tests {
         for group in [&runs[..], &runs[1..4]] {
             let together = Interaction::run_lockstep(group);
             assert_eq!(together.len(), group.len());
-            for (&(i, v, s, w), got) in group.iter().zip(together) {
-                match (i.run(v, s, w), got) {
+            for (&(i, v, s, w, e), got) in group.iter().zip(together) {
+                match (i.run(v, s, w, e), got) {
                     (Ok(alone), Ok(got)) => assert_eq!(bits(&alone), bits(&got)),
                     (Err(alone), Err(got)) => assert_eq!(alone, got),
                     (alone, got) => panic!("alone {:?}, lock-step {:?}", alone.err(), got.err()),
@@ -1110,13 +1117,14 @@ mod tests {
             cases.iter().map(|c| Interaction::new(c).unwrap()).collect();
         let window = cases[0].evaluation_window();
         let avg = NewmarkSettings::average_acceleration(5e-4).unwrap();
-        let run = |i: usize, kmh: f64| (&interactions[i], kmh / 3.6, avg, window);
+        let run = |i: usize, kmh: f64| (&interactions[i], kmh / 3.6, avg, window, f64::INFINITY);
         // The precondition of sharing unit responses holds where it should.
         let (a, b) = (run(0, 120.0), run(1, 120.0));
-        let mut trains = [a, b].map(|(i, v, s, w)| Train::new(i, v, s, w).unwrap());
+        let mut trains = [a, b].map(|(i, v, s, w, e)| Train::new(i, v, s, w, e).unwrap());
         trains.iter_mut().for_each(|t| t.locate_batch(1));
         assert!(trains[0].same_contact_points(&trains[1]));
-        let mut other_speed = Train::new(run(2, 90.0).0, 90.0 / 3.6, avg, window).unwrap();
+        let mut other_speed =
+            Train::new(run(2, 90.0).0, 90.0 / 3.6, avg, window, f64::INFINITY).unwrap();
         other_speed.locate_batch(1);
         assert!(!trains[0].same_contact_points(&other_speed));
         let one_rail = [
@@ -1146,8 +1154,8 @@ mod tests {
             let lanes = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
             assert_eq!(lanes.is_shared(), shared);
             let together = Interaction::run_lockstep(group);
-            for (&(i, v, s, w), got) in group.iter().zip(together) {
-                assert_eq!(bits(&i.run(v, s, w).unwrap()), bits(&got.unwrap()));
+            for (&(i, v, s, w, e), got) in group.iter().zip(together) {
+                assert_eq!(bits(&i.run(v, s, w, e).unwrap()), bits(&got.unwrap()));
             }
         }
     }

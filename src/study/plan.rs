@@ -283,7 +283,7 @@ impl Study {
             .iter()
             .filter_map(|c| c.as_ref().ok().cloned())
             .collect();
-        let mut runs = simulation::run_many(&valid).into_iter();
+        let mut runs = simulation::run_many(&valid, simulation::Extent::Statistics).into_iter();
         cases
             .into_iter()
             .map(|c| {
