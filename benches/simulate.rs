@@ -51,7 +51,12 @@ fn paper_time_loop_120_kmh(bencher: divan::Bencher) {
     let settings = simulation::newmark_settings(&case, 120.0).unwrap();
     bencher.bench(|| {
         interaction
-            .run(120.0 / 3.6, settings, case.evaluation_window())
+            .run(
+                120.0 / 3.6,
+                settings,
+                case.evaluation_window(),
+                f64::INFINITY,
+            )
             .unwrap()
             .max_support_uplift
     });
@@ -140,7 +145,12 @@ fn time_loop_120_kmh(bencher: divan::Bencher) {
     let settings = simulation::newmark_settings(&case, 120.0).unwrap();
     bencher.bench(|| {
         interaction
-            .run(120.0 / 3.6, settings, case.evaluation_window())
+            .run(
+                120.0 / 3.6,
+                settings,
+                case.evaluation_window(),
+                f64::INFINITY,
+            )
             .unwrap()
             .max_support_uplift
     });

@@ -30,7 +30,7 @@ fn single_from(c: &Case, start: f64, force: f64, v: f64) -> (f64, f64) {
     .unwrap();
     let settings = simulation::newmark_settings(c, v).unwrap();
     let h = interaction
-        .run(v / 3.6, settings, c.evaluation_window())
+        .run(v / 3.6, settings, c.evaluation_window(), f64::INFINITY)
         .unwrap();
     let filtered = LowPass::butterworth(4, 20.0, 1.0 / settings.time_step())
         .unwrap()

@@ -217,7 +217,7 @@ pub enum Extent {
 /// cut-off part contributes to the filtered force in the window is below `1e-20` of the
 /// force's size, far below the rounding of the force itself (`2.2e-16` of it). About 0.95 s
 /// for the default 4th-order 20 Hz filter.
-const FILTER_MEMORY_DECAY: f64 = 1e-20;
+pub const FILTER_MEMORY_DECAY: f64 = 1e-20;
 
 /// The position of the first pantograph \[m\] from which the statistics of a run of `case` at
 /// `speed_kmh` no longer change: the last pantograph (`d` behind the first) has left the

@@ -414,6 +414,7 @@ fn with_random_height_offsets_the_force_at_walking_pace_is_the_static_one() {
             1.0 / 3.6,
             simulation::newmark_settings(&c, 1.0).unwrap(),
             c.evaluation_window(),
+            f64::INFINITY,
         )
         .unwrap();
     let mut worst: f64 = 0.0;
@@ -551,6 +552,7 @@ fn a_harmonic_irregularity_on_a_rigid_rail_gives_the_chain_frequency_response() 
             v,
             simulation::newmark_settings(&c, v * 3.6).unwrap(),
             (0.0, 0.0),
+            f64::INFINITY,
         )
         .unwrap();
     let omega = 2.0 * PI * v / lambda;
@@ -649,6 +651,7 @@ fn two_pantographs_at_walking_pace_carry_the_static_two_contact_forces_and_close
             1.0 / 3.6,
             simulation::newmark_settings(&c, 1.0).unwrap(),
             c.evaluation_window(),
+            f64::INFINITY,
         )
         .unwrap();
     assert_eq!(h.position[0], 10.0);
@@ -1065,6 +1068,7 @@ fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
                 v,
                 simulation::newmark_settings(&c, kmh).unwrap(),
                 c.evaluation_window(),
+                f64::INFINITY,
             )
             .unwrap();
         (

@@ -282,7 +282,7 @@ fn at_walking_pace_the_contact_force_is_the_static_one() {
     let interaction = Interaction::new(&case).unwrap();
     let settings = simulation::newmark_settings(&case, 1.0).unwrap();
     let h = interaction
-        .run(1.0 / 3.6, settings, case.evaluation_window())
+        .run(1.0 / 3.6, settings, case.evaluation_window(), f64::INFINITY)
         .unwrap();
     let mut checked = 0;
     let mut worst: f64 = 0.0;

@@ -381,9 +381,7 @@ impl Interaction {
     /// [`LANES`]) carry a copy of the last rail and no train. The trains run one after the
     /// other instead when the rails differ in size, or when there are too few of them for
     /// lock-step to pay ([`NewmarkLanes::pays_for`]).
-    pub fn run_lockstep(
-        runs: &[(&Interaction, f64, NewmarkSettings, (f64, f64), f64)],
-    ) -> Vec<Result<History, SolveError>> {
+    pub fn run_lockstep(runs: &[LockstepRun<'_>]) -> Vec<Result<History, SolveError>> {
         let one_by_one = || {
             runs.iter()
                 .map(|&(i, v, s, w, e)| i.run(v, s, w, e))
@@ -477,6 +475,10 @@ impl Interaction {
             .collect()
     }
 }
+
+/// One run of [`Interaction::run_lockstep`]: the interaction, then [`Interaction::run`]'s
+/// arguments (speed \[m/s\], Newmark settings, uplift window \[m\], end \[m\]).
+pub type LockstepRun<'a> = (&'a Interaction, f64, NewmarkSettings, (f64, f64), f64);
 
 /// The time-loop state of one train on its rail, everything but the rail's own Newmark system:
 /// the pantographs, the records and the blow-up and uplift checks. [`Interaction::run`] drives
@@ -1030,7 +1032,8 @@ mod tests {
     }
 
     /// Lock-step is an optimisation: every lane must give, bit for bit, the run alone, with
-    /// lanes that differ in rail, pantographs, speed, time step and length, and one that blows up.
+    /// lanes that differ in rail, pantographs, speed, time step, length and end, and one that
+    /// blows up.
     #[test]
     fn lockstep_runs_equal_runs_alone_bit_for_bit() {
         let base = short_line();
@@ -1053,20 +1056,59 @@ mod tests {
         let avg = NewmarkSettings::average_acceleration;
         // Lane 3: a conditionally stable Newmark with too large a step blows up.
         let unstable = NewmarkSettings::new(2e-3, 0.5, 0.05).unwrap();
-        let runs: [(&Interaction, f64, NewmarkSettings, (f64, f64)); LANES] = [
-            (&interactions[0], 120.0 / 3.6, avg(5e-4).unwrap(), window),
-            (&interactions[1], 90.0 / 3.6, avg(5e-4).unwrap(), window),
-            (&interactions[2], 150.0 / 3.6, avg(4e-4).unwrap(), window),
-            (&interactions[3], 100.0 / 3.6, unstable, window),
-            (&interactions[4], 60.0 / 3.6, avg(5e-4).unwrap(), window),
-            (&interactions[0], 200.0 / 3.6, avg(2.5e-4).unwrap(), window),
+        let end = f64::INFINITY;
+        let runs: [LockstepRun<'_>; LANES] = [
+            (
+                &interactions[0],
+                120.0 / 3.6,
+                avg(5e-4).unwrap(),
+                window,
+                end,
+            ),
+            (
+                &interactions[1],
+                90.0 / 3.6,
+                avg(5e-4).unwrap(),
+                window,
+                end,
+            ),
+            // Ends before the end of the line, as a study's run does.
+            (
+                &interactions[2],
+                150.0 / 3.6,
+                avg(4e-4).unwrap(),
+                window,
+                47.5,
+            ),
+            (&interactions[3], 100.0 / 3.6, unstable, window, end),
+            (
+                &interactions[4],
+                60.0 / 3.6,
+                avg(5e-4).unwrap(),
+                window,
+                end,
+            ),
+            (
+                &interactions[0],
+                200.0 / 3.6,
+                avg(2.5e-4).unwrap(),
+                window,
+                end,
+            ),
             (
                 &interactions[1],
                 120.0 / 3.6,
                 avg(5e-4).unwrap(),
                 (8.0, 40.0),
+                end,
             ),
-            (&interactions[4], 250.0 / 3.6, avg(5e-4).unwrap(), window),
+            (
+                &interactions[4],
+                250.0 / 3.6,
+                avg(5e-4).unwrap(),
+                window,
+                end,
+            ),
         ];
         // All lanes, and a short group (3 runs and 5 spare lanes; one by one on a processor
         // where lock-step does not pay for 3).
@@ -1147,7 +1189,7 @@ mod tests {
         for (group, shared) in [(&one_rail[..], true), (&mixed[..], false)] {
             let systems: Vec<NewmarkSystem<'_>> = (0..LANES)
                 .map(|l| {
-                    let (i, _, s, _) = group[l.min(group.len() - 1)];
+                    let (i, _, s, _, _) = group[l.min(group.len() - 1)];
                     NewmarkSystem::at_rest(&i.rail.structure, s, i.standstill.clone()).unwrap()
                 })
                 .collect();
