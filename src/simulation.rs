@@ -214,10 +214,10 @@ pub enum Extent {
 }
 
 /// Decay of the zero-phase filter's memory at which [`statistics_end`] cuts a run: what the
-/// cut-off part contributes to the filtered force in the window is below `1e-20` of the
-/// force's size, far below the rounding of the force itself (`2.2e-16` of it). About 0.95 s
-/// for the default 4th-order 20 Hz filter.
-pub const FILTER_MEMORY_DECAY: f64 = 1e-20;
+/// cut-off part contributes to the filtered force in the window is below `1e-16` of the
+/// force's size, under half the rounding unit of the force itself (`2⁻⁵³ ≈ 1.1e-16` of it).
+/// About 0.77 s for the default 4th-order 20 Hz filter.
+pub const FILTER_MEMORY_DECAY: f64 = 1e-16;
 
 /// The position of the first pantograph \[m\] from which the statistics of a run of `case` at
 /// `speed_kmh` no longer change: the last pantograph (`d` behind the first) has left the
@@ -229,7 +229,7 @@ pub const FILTER_MEMORY_DECAY: f64 = 1e-20;
 ///
 /// A run cut there gives the whole run's statistics to rounding: the raw forces are the same
 /// bits, and the filtered ones differ by the backward pass's rounding noise (measured: at most
-/// 1.6e-14 relative in any statistic, on the reference case at 60 to 250 km/h, with two
+/// 2.2e-14 relative in any statistic, on the reference case at 60 to 250 km/h, with two
 /// pantographs, with the causal filter and on the metro line; `tests/library.rs`).
 pub fn statistics_end(case: &Case, speed_kmh: f64) -> Result<f64, SimulationError> {
     let dt = case.time_step(speed_kmh);
@@ -250,10 +250,12 @@ pub fn statistics_end(case: &Case, speed_kmh: f64) -> Result<f64, SimulationErro
     }))
 }
 
-/// Simulates each `(case, speed_kmh)` of `runs`, several at a time in lock-step
-/// ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group): the results are those of
-/// [`run`] for each, bit for bit, in the order of `runs`, and cost less (about 2.4 × less per run on
-/// the reference case, measured by `cargo bench --bench simulate -- study_runs_per_core`).
+/// Simulates each `(case, speed_kmh)` of `runs` as far as `extent` says, several at a time in
+/// lock-step ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group), in the order of
+/// `runs`. With [`Extent::Line`] the results are those of [`run`] for each, bit for bit; with
+/// [`Extent::Statistics`] each run is the same run stopped at [`statistics_end`]. Lock-step
+/// costs less per run (about 3 × on the reference case's study runs, runs on one rail
+/// sharing their groups: `cargo bench --bench simulate -- study_runs_per_core`).
 /// Single-threaded, like [`run`]; a study parallelises over groups.
 pub fn run_many(runs: &[(Case, f64)], extent: Extent) -> Vec<Result<Run, SimulationError>> {
     // Everything that can fail before the time loop, per run.

@@ -254,8 +254,8 @@ fn time_steps_estimate_the_length_of_a_run() {
 /// pantograph, with the causal filter, and on the metro line. The raw contact forces are the
 /// same bits; the filter's backward pass starts from another end, and its recursion (poles at
 /// 0.976) keeps the difference at the level of its rounding noise instead of letting it decay
-/// to zero: measured, at most 1.6e-14 relative. Cut where the filter has forgotten only to
-/// 1e-3 instead of 1e-20, the mean at 60 km/h moves by 7e-9 relative: the test can fail.
+/// to zero: measured, at most 2.2e-14 relative. Cut where the filter has forgotten only to
+/// 1e-3 instead of 1e-16, the mean at 60 km/h moves by 7e-9 relative: the test can fail.
 #[test]
 fn a_study_run_stops_when_its_statistics_are_final_with_the_whole_runs_statistics() {
     use rocs::simulation::{self, Extent};

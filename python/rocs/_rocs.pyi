@@ -137,7 +137,8 @@ def simulate_many(
 ) -> npt.NDArray[np.float64]:
     """Statistics of many runs, shape ``(runs, 7)``, columns ``STATISTICS``. ``cases`` is a list
     of Case, or (with ``paths``: case paths or the paper's labels) a matrix of values applied to
-    ``case``. Parallel on ``threads`` (default all cores); Ctrl-C stops it."""
+    ``case``. Parallel on ``threads`` (default all cores); Ctrl-C stops it. Each run stops once
+    its statistics are final, as a study's does: equal to ``simulate``'s to rounding."""
 
 @overload
 def evaluate(

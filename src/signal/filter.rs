@@ -752,6 +752,55 @@ mod tests {
         }
     }
 
+    /// The memory of the filter from its poles in closed form: the analog Butterworth poles
+    /// `s_k = ω_a e^{iπ(2k + N + 1)/(2N)}` at the pre-warped `ω_a = 2 f_s tan(π f_c / f_s)`,
+    /// mapped by the bilinear transform `z = (2 f_s + s)/(2 f_s − s)`; and the free response of
+    /// the filter does shrink that much in that many samples.
+    #[test]
+    fn memory_samples_follow_the_slowest_pole() {
+        for (order, fc, fs) in [(4, 20.0, 2000.0), (2, 20.0, 1000.0), (5, 50.0, 4000.0)] {
+            let n = order as f64;
+            let wa = 2.0 * fs * (PI * fc / fs).tan();
+            let r = (0..order)
+                .map(|k| {
+                    let theta = PI * (2.0 * k as f64 + n + 1.0) / (2.0 * n);
+                    let s = C::new(wa * theta.cos(), wa * theta.sin());
+                    let z = C::real(2.0 * fs).add(s).div(C::real(2.0 * fs).sub(s));
+                    (z.re * z.re + z.im * z.im).sqrt()
+                })
+                .fold(0.0f64, f64::max);
+            let f = LowPass::butterworth(order, fc, fs).unwrap();
+            for decay in [1e-3f64, 1e-20] {
+                let expected = (decay.ln() / r.ln()).ceil() as usize;
+                let got = f.memory_samples(decay).unwrap();
+                assert!(
+                    got.abs_diff(expected) <= 1,
+                    "{order} {fc} {fs}: {got} vs {expected}"
+                );
+            }
+            // The impulse response (a free response after its first sample) has shrunk below
+            // 1e-3 of its peak, to within the polynomial factor of the cascade, by then.
+            let m = f.memory_samples(1e-3).unwrap();
+            // From rest (the first sample is 0), a unit impulse at the second.
+            let mut impulse = vec![0.0; 3 * m + 1];
+            impulse[1] = 1.0;
+            let h = &f.causal(&impulse).unwrap()[1..];
+            let peak = h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let late = h[m..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            assert!(late < 1e-3 * peak * 10.0, "{order}: {late:e} of {peak:e}");
+            assert!(
+                late > 1e-3 * peak / 1e3,
+                "not absurdly long: {late:e} of {peak:e}"
+            );
+        }
+        assert_eq!(
+            LowPass::butterworth(4, 20.0, 2000.0)
+                .unwrap()
+                .memory_samples(1.5),
+            None
+        );
+    }
+
     #[test]
     fn reference_file_names_its_generator() {
         let r = reference();
