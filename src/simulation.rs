@@ -118,6 +118,18 @@ pub fn run_with(
     finish(case, interaction, history, settings, speed_kmh)
 }
 
+/// The low-pass filter of `case`'s evaluation for samples `time_step` \[s\] apart.
+fn evaluation_filter(
+    case: &Case,
+    time_step: f64,
+) -> Result<LowPass, crate::signal::filter::FilterError> {
+    LowPass::butterworth(
+        case.evaluation.filter_order,
+        case.evaluation.filter_cutoff,
+        1.0 / time_step,
+    )
+}
+
 /// Filter and statistics of a run's history.
 fn finish(
     case: &Case,
@@ -127,11 +139,7 @@ fn finish(
     speed_kmh: f64,
 ) -> Result<Run, SimulationError> {
     let window_m = case.evaluation_window();
-    let filter = LowPass::butterworth(
-        case.evaluation.filter_order,
-        case.evaluation.filter_cutoff,
-        1.0 / settings.time_step(),
-    )?;
+    let filter = evaluation_filter(case, settings.time_step())?;
     // Filter, window and statistics of one pantograph's force record.
     let evaluate = |position: &[f64], force: &[f64]| -> Result<_, SimulationError> {
         let filtered = match case.evaluation.filter {
@@ -237,13 +245,9 @@ pub fn statistics_end(case: &Case, speed_kmh: f64) -> Result<f64, SimulationErro
     let last = case.pantographs().map(|p| p.distance).fold(0.0, f64::max);
     let memory = match case.evaluation.filter {
         FilterKind::Causal => Some(1),
-        FilterKind::ZeroPhase => LowPass::butterworth(
-            case.evaluation.filter_order,
-            case.evaluation.filter_cutoff,
-            1.0 / dt,
-        )?
-        .memory_samples(FILTER_MEMORY_DECAY)
-        .map(|n| n + 1),
+        FilterKind::ZeroPhase => evaluation_filter(case, dt)?
+            .memory_samples(FILTER_MEMORY_DECAY)
+            .map(|n| n + 1),
     };
     Ok(memory.map_or(f64::INFINITY, |n| {
         case.evaluation_window().1 + last + n as f64 * step_m

@@ -1057,58 +1057,28 @@ mod tests {
         // Lane 3: a conditionally stable Newmark with too large a step blows up.
         let unstable = NewmarkSettings::new(2e-3, 0.5, 0.05).unwrap();
         let end = f64::INFINITY;
+        // Lane `i` at `kmh` with average acceleration at `dt`, the window, to the line's end.
+        let lane = |i: usize, kmh: f64, dt: f64| -> LockstepRun<'_> {
+            (&interactions[i], kmh / 3.6, avg(dt).unwrap(), window, end)
+        };
+        fn with<'a>(
+            mut run: LockstepRun<'a>,
+            change: impl FnOnce(&mut LockstepRun<'a>),
+        ) -> LockstepRun<'a> {
+            change(&mut run);
+            run
+        }
         let runs: [LockstepRun<'_>; LANES] = [
-            (
-                &interactions[0],
-                120.0 / 3.6,
-                avg(5e-4).unwrap(),
-                window,
-                end,
-            ),
-            (
-                &interactions[1],
-                90.0 / 3.6,
-                avg(5e-4).unwrap(),
-                window,
-                end,
-            ),
+            lane(0, 120.0, 5e-4),
+            lane(1, 90.0, 5e-4),
             // Ends before the end of the line, as a study's run does.
-            (
-                &interactions[2],
-                150.0 / 3.6,
-                avg(4e-4).unwrap(),
-                window,
-                47.5,
-            ),
+            with(lane(2, 150.0, 4e-4), |r| r.4 = 47.5),
             (&interactions[3], 100.0 / 3.6, unstable, window, end),
-            (
-                &interactions[4],
-                60.0 / 3.6,
-                avg(5e-4).unwrap(),
-                window,
-                end,
-            ),
-            (
-                &interactions[0],
-                200.0 / 3.6,
-                avg(2.5e-4).unwrap(),
-                window,
-                end,
-            ),
-            (
-                &interactions[1],
-                120.0 / 3.6,
-                avg(5e-4).unwrap(),
-                (8.0, 40.0),
-                end,
-            ),
-            (
-                &interactions[4],
-                250.0 / 3.6,
-                avg(5e-4).unwrap(),
-                window,
-                end,
-            ),
+            lane(4, 60.0, 5e-4),
+            lane(0, 200.0, 2.5e-4),
+            // Its own uplift window.
+            with(lane(1, 120.0, 5e-4), |r| r.3 = (8.0, 40.0)),
+            lane(4, 250.0, 5e-4),
         ];
         // All lanes, and a short group (3 runs and 5 spare lanes; one by one on a processor
         // where lock-step does not pay for 3).
