@@ -195,7 +195,7 @@ impl BandMatrix {
 /// every diagonal of a block side by side: the product then reads one stream of memory
 /// instead of one per diagonal (28 for the planar beam's pair), which the hardware prefetcher
 /// follows. Measured on the reference rail (`cargo bench --bench simulate -- rail_step`): the
-/// step of a run alone 5.43 → 4.84 µs, a run at 120 km/h 87 → 78 ms; the same bits.
+/// step of a run alone 5.43 → 4.80 µs, a run at 120 km/h 87.0 → 77.7 ms; the same bits.
 #[derive(Debug, Clone)]
 pub struct BandPairOperator {
     size: usize,
@@ -226,9 +226,9 @@ impl BandPairOperator {
         let full = n.saturating_sub(2 * w) / BLOCK_ROWS;
         let mut blocked = Vec::with_capacity(full * (2 * w + 1) * 2 * BLOCK_ROWS);
         for k in 0..full {
+            let i = w + k * BLOCK_ROWS;
             for d in 0..2 * w + 1 {
                 for m in 0..2 {
-                    let i = w + k * BLOCK_ROWS;
                     blocked.extend_from_slice(&diagonals[(2 * d + m) * n + i..][..BLOCK_ROWS]);
                 }
             }
