@@ -196,6 +196,9 @@ impl BandMatrix {
 /// instead of one per diagonal (28 for the planar beam's pair), which the hardware prefetcher
 /// follows. Measured on the reference rail (`cargo bench --bench simulate -- rail_step`): the
 /// step of a run alone 5.43 → 4.80 µs, a run at 120 km/h 87.0 → 77.7 ms; the same bits.
+///
+/// Each diagonal's term is two fused multiply-adds (`product_term`), the arithmetic of the
+/// lock-step kernels' rows, so a lane's product is the bits of its product alone.
 #[derive(Debug, Clone)]
 pub struct BandPairOperator {
     size: usize,
@@ -243,8 +246,25 @@ impl BandPairOperator {
 
     /// `y ← A x + B z`; allocates nothing.
     pub fn mul_into(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.size && z.len() == self.size && y.len() == self.size);
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(this: &BandPairOperator, x: &[f64], z: &[f64], y: &mut [f64]) {
+                this.mul_into_with(x, z, y);
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, x, z, y) };
+        }
+        self.mul_into_with(x, z, y);
+    }
+
+    /// [`Self::mul_into`], inlined into a function compiled for the processor's fused
+    /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
+    /// the same bits, much slower).
+    #[inline(always)]
+    fn mul_into_with(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
         let (n, w) = (self.size, self.bandwidth);
-        assert!(x.len() == n && z.len() == n && y.len() == n);
         let done = match w {
             1 => self.blocks::<3>(x, z, y),
             3 => self.blocks::<7>(x, z, y),
@@ -257,6 +277,7 @@ impl BandPairOperator {
 
     /// Any rows, one at a time (the edges, whose band leaves the matrix, and what the blocks
     /// leave over).
+    #[inline(always)]
     fn rows(&self, rows: std::ops::Range<usize>, x: &[f64], z: &[f64], y: &mut [f64]) {
         let (n, w) = (self.size, self.bandwidth);
         for i in rows {
@@ -268,7 +289,7 @@ impl BandPairOperator {
                         self.diagonals[2 * d * n + i],
                         self.diagonals[(2 * d + 1) * n + i],
                     );
-                    acc += a * x[j - w] + b * z[j - w];
+                    acc = product_term(Scalar, acc, (a, x[j - w]), (b, z[j - w]));
                 }
             }
             y[i] = acc;
@@ -277,6 +298,7 @@ impl BandPairOperator {
 
     /// The rows `w..` whose band is inside the matrix, `LANES` rows at a time with the
     /// accumulators in registers (`W = 2w + 1` diagonals); returns the rows done.
+    #[inline(always)]
     fn blocks<const W: usize>(
         &self,
         x: &[f64],
@@ -301,7 +323,7 @@ impl BandPairOperator {
                 let xs: &[f64; LANES] = x[i + d - w..][..LANES].try_into().expect("block");
                 let zs: &[f64; LANES] = z[i + d - w..][..LANES].try_into().expect("block");
                 for k in 0..LANES {
-                    acc[k] += a[k] * xs[k] + b[k] * zs[k];
+                    acc[k] = product_term(Scalar, acc[k], (a[k], xs[k]), (b[k], zs[k]));
                 }
             }
             y[i..i + LANES].copy_from_slice(&acc);
@@ -312,6 +334,31 @@ impl BandPairOperator {
 
 /// Rows per block of [`BandPairOperator::mul_into`].
 const BLOCK_ROWS: usize = 8;
+
+/// One diagonal's term of a row of `A x + B z`: `acc + a x + b z` as two fused multiply-adds
+/// (`b z + (a x + acc)`, each rounded once). The single run's product ([`Scalar`]) and the
+/// lock-step kernels' rows both add their terms with it.
+#[inline(always)]
+fn product_term<O: LaneOps>(o: O, acc: O::V, (a, x): (O::V, O::V), (b, z): (O::V, O::V)) -> O::V {
+    o.mul_add(b, z, o.mul_add(a, x, acc))
+}
+
+/// Whether the processor has AVX and fused multiply-add: the kernels whose arithmetic has
+/// fused operations are then called through a function compiled for them. Without, the same
+/// source gives the same bits through `f64::mul_add`'s exact software routine, much slower
+/// (x86-64's baseline has no fused operation; other targets' compilers use their own).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// `c − a b` with one rounding (a fused multiply-subtract): the operation of the substitutions'
+/// unrolled rows, here and in every [`LaneOps`].
+#[inline(always)]
+pub(crate) fn mul_sub(c: f64, a: f64, b: f64) -> f64 {
+    (-a).mul_add(b, c)
+}
 
 /// The factors `L D Lᵀ` of a [`BandMatrix`].
 #[derive(Debug, Clone)]
@@ -383,6 +430,30 @@ impl BandLdlt {
         xs: [&mut [f64]; R],
         nonzero: [std::ops::Range<usize>; R],
     ) -> [std::ops::Range<usize>; R] {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma<const R: usize>(
+                this: &BandLdlt,
+                xs: [&mut [f64]; R],
+                nonzero: [std::ops::Range<usize>; R],
+            ) -> [std::ops::Range<usize>; R] {
+                this.solve_local_many_with(xs, nonzero)
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, xs, nonzero) };
+        }
+        self.solve_local_many_with(xs, nonzero)
+    }
+
+    /// [`Self::solve_local_many`], inlined like [`Self::solve_many_with`]: the rows with a
+    /// full band are the unrolled rows of [`Self::substitute`], fused operations in its order.
+    #[inline(always)]
+    fn solve_local_many_with<const R: usize>(
+        &self,
+        xs: [&mut [f64]; R],
+        nonzero: [std::ops::Range<usize>; R],
+    ) -> [std::ops::Range<usize>; R] {
         const NEGLIGIBLE: f64 = 1e-20;
         let (n, b) = (self.size, self.bandwidth);
         assert!(xs
@@ -403,7 +474,7 @@ impl BandLdlt {
                     // The general loop below for a full band of 3, without its loop.
                     let l: &[f64; 3] = self.lower[3 * i..3 * i + 3].try_into().expect("row");
                     let w: &[f64; 3] = x[i - 3..i].try_into().expect("rows");
-                    x[i] - l[0] * w[0] - l[1] * w[1] - l[2] * w[2]
+                    mul_sub(mul_sub(mul_sub(x[i], l[0], w[0]), l[1], w[1]), l[2], w[2])
                 } else {
                     let mut s = x[i];
                     for k in first[r].max(i.saturating_sub(b))..i {
@@ -444,7 +515,7 @@ impl BandLdlt {
                 let s = if b == 3 && i + 3 < end[r] {
                     let u: &[f64; 3] = self.upper[3 * i..3 * i + 3].try_into().expect("row");
                     let w: &[f64; 3] = x[i + 1..i + 4].try_into().expect("rows");
-                    x[i] - u[0] * w[0] - u[1] * w[1] - u[2] * w[2]
+                    mul_sub(mul_sub(mul_sub(x[i], u[0], w[0]), u[1], w[1]), u[2], w[2])
                 } else {
                     let mut s = x[i];
                     for d in (0..b).filter(|d| i + 1 + d < end[r]) {
@@ -471,8 +542,25 @@ impl BandLdlt {
         std::array::from_fn(|r| start[r]..end[r])
     }
 
-    fn solve_many<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
+    fn solve_many<const R: usize>(&self, vs: [&mut [f64]; R]) {
         assert!(vs.iter().all(|v| v.len() == self.size));
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma<const R: usize>(this: &BandLdlt, vs: [&mut [f64]; R]) {
+                this.solve_many_with(vs);
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, vs) };
+        }
+        self.solve_many_with(vs);
+    }
+
+    /// [`Self::solve_many`], inlined into a function compiled for the processor's fused
+    /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
+    /// the same bits, much slower).
+    #[inline(always)]
+    fn solve_many_with<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
         match self.bandwidth {
             1 => self.substitute::<1, R>(&mut vs),
             3 => self.substitute::<3, R>(&mut vs),
@@ -526,6 +614,12 @@ impl BandLdlt {
 
     /// Both sweeps with a fixed bandwidth `B`, so that the inner loops unroll; the first and
     /// last `B` rows, whose band leaves the matrix, go through the general loops.
+    ///
+    /// Each `s − l w` of the unrolled rows is one fused multiply-subtract (one rounding,
+    /// [`mul_sub`]), the newest value last: a row then waits on one fused operation for the row
+    /// before (4 cycles), not on a multiply and a subtraction (8). Measured on the reference
+    /// rail: 2.96 → 1.6 µs per solve. The lock-step kernels do the same operations.
+    #[inline(always)]
     fn substitute<const B: usize, const R: usize>(&self, vs: &mut [&mut [f64]; R]) {
         let n = self.size;
         if n <= 2 * B {
@@ -545,7 +639,7 @@ impl BandLdlt {
             for (w, v) in window.iter_mut().zip(vs.iter_mut()) {
                 let mut s = v[i];
                 for d in 0..B {
-                    s -= l[d] * w[d];
+                    s = mul_sub(s, l[d], w[d]);
                 }
                 v[i] = s;
                 for d in 1..B {
@@ -566,7 +660,7 @@ impl BandLdlt {
             for (w, v) in window.iter_mut().zip(vs.iter_mut()) {
                 let mut s = v[i];
                 for d in (0..B).rev() {
-                    s -= u[d] * w[d];
+                    s = mul_sub(s, u[d], w[d]);
                 }
                 v[i] = s;
                 for d in (1..B).rev() {
@@ -770,9 +864,9 @@ impl LaneBand {
                 (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
             }
             let mut s = product_row(o, m, n, i, &p, &q, load[i]);
-            s = o.sub(s, o.mul(m.lower(i * 3), w0));
-            s = o.sub(s, o.mul(m.lower(i * 3 + 1), w1));
-            s = o.sub(s, o.mul(m.lower(i * 3 + 2), w2));
+            s = o.mul_sub(s, m.lower(i * 3), w0);
+            s = o.mul_sub(s, m.lower(i * 3 + 1), w1);
+            s = o.mul_sub(s, m.lower(i * 3 + 2), w2);
             x[i] = o.mul(s, m.inv_diag(i));
             (w0, w1, w2) = (w1, w2, s);
         }
@@ -787,9 +881,9 @@ impl LaneBand {
         let (mut w0, mut w1, mut w2) = (x[n - 3], x[n - 2], x[n - 1]);
         for i in (0..n - 3).rev() {
             let mut s = x[i];
-            s = o.sub(s, o.mul(m.lower(3 * (i + 3)), w2));
-            s = o.sub(s, o.mul(m.lower(3 * (i + 2) + 1), w1));
-            s = o.sub(s, o.mul(m.lower(3 * (i + 1) + 2), w0));
+            s = o.mul_sub(s, m.lower(3 * (i + 3)), w2);
+            s = o.mul_sub(s, m.lower(3 * (i + 2) + 1), w1);
+            s = o.mul_sub(s, m.lower(3 * (i + 1) + 2), w0);
             x[i] = s;
             (w0, w1, w2) = (s, w0, w1);
         }
@@ -886,7 +980,7 @@ fn product_row<O: LaneOps>(
             8 * j + 2 * (6 - d)
         };
         let (a, b) = (m.product(at), m.product(at + 1));
-        acc = o.add(acc, o.add(o.mul(a, p[j & 7]), o.mul(b, q[j & 7])));
+        acc = product_term(o, acc, (a, p[j & 7]), (b, q[j & 7]));
     }
     o.add(acc, load)
 }
@@ -901,7 +995,9 @@ pub(crate) trait ProductInputs<V> {
 }
 
 /// The arithmetic of a lock-step group: [`LANES`] `f64` at a time, each operation one IEEE
-/// operation per lane (no fused multiply-add), so every implementation gives the same bits.
+/// operation per lane (`mul_sub` and `mul_add` fused ones, rounded once, as [`mul_sub`] and
+/// `f64::mul_add`), so every implementation gives the same bits; [`Scalar`] is one `f64`, for
+/// the single run's loops.
 /// The kernels are generic over it and `#[inline(always)]`, so that they are compiled inside a
 /// function built for the instruction set of the implementation (see
 /// [`crate::solver::newmark::NewmarkLanes`]).
@@ -918,6 +1014,10 @@ pub(crate) trait LaneOps: Copy {
     fn sub(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a · b`.
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `c − a · b`, rounded once.
+    fn mul_sub(self, c: Self::V, a: Self::V, b: Self::V) -> Self::V;
+    /// `a · b + c`, rounded once.
+    fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
 }
 
 /// Portable arithmetic (`wide::f64x8`: four 128-bit quarters on the x86-64 baseline).
@@ -946,6 +1046,60 @@ impl LaneOps for Portable {
     fn mul(self, a: LaneVector, b: LaneVector) -> LaneVector {
         a * b
     }
+    #[inline(always)]
+    fn mul_sub(self, c: LaneVector, a: LaneVector, b: LaneVector) -> LaneVector {
+        // Lane by lane: `wide`'s own `mul_add` is a multiply and an add (two roundings)
+        // where the baseline has no fused operation.
+        let (c, a, b) = (c.to_array(), a.to_array(), b.to_array());
+        LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
+            mul_sub(c[l], a[l], b[l])
+        }))
+    }
+    #[inline(always)]
+    fn mul_add(self, a: LaneVector, b: LaneVector, c: LaneVector) -> LaneVector {
+        // Lane by lane, as `mul_sub`.
+        let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
+        LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
+            a[l].mul_add(b[l], c[l])
+        }))
+    }
+}
+
+/// One `f64`: the arithmetic of the single run's loops, so that they and the lock-step kernels
+/// share the formulas of the Newmark update (`crate::solver::newmark`) as well as the order.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scalar;
+
+impl LaneOps for Scalar {
+    type V = f64;
+    #[inline(always)]
+    fn zero(self) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn splat(self, x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn add(self, a: f64, b: f64) -> f64 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: f64, b: f64) -> f64 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: f64, b: f64) -> f64 {
+        a * b
+    }
+    #[inline(always)]
+    fn mul_sub(self, c: f64, a: f64, b: f64) -> f64 {
+        mul_sub(c, a, b)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
 }
 
 /// 256-bit AVX arithmetic, two registers per lane vector. Why intrinsics: `wide` is compiled
@@ -959,16 +1113,16 @@ pub(crate) struct Avx(());
 
 #[cfg(target_arch = "x86_64")]
 impl Avx {
-    /// `Some` when the processor has AVX.
+    /// `Some` when the processor has AVX and FMA.
     pub(crate) fn detect() -> Option<Self> {
-        std::arch::is_x86_feature_detected!("avx").then_some(Avx(()))
+        has_fma().then_some(Avx(()))
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx {
     type V = [std::arch::x86_64::__m256d; 2];
-    // SAFETY (all five): an `Avx` exists only when the processor has AVX (`Avx::detect`).
+    // SAFETY (all six): an `Avx` exists only when the processor has AVX and FMA (`Avx::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
         unsafe { [std::arch::x86_64::_mm256_setzero_pd(); 2] }
@@ -992,6 +1146,16 @@ impl LaneOps for Avx {
         use std::arch::x86_64::_mm256_mul_pd as op;
         unsafe { [op(a[0], b[0]), op(a[1], b[1])] }
     }
+    #[inline(always)]
+    fn mul_sub(self, c: Self::V, a: Self::V, b: Self::V) -> Self::V {
+        use std::arch::x86_64::_mm256_fnmadd_pd as op;
+        unsafe { [op(a[0], b[0], c[0]), op(a[1], b[1], c[1])] }
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        use std::arch::x86_64::_mm256_fmadd_pd as op;
+        unsafe { [op(a[0], b[0], c[0]), op(a[1], b[1], c[1])] }
+    }
 }
 
 /// 512-bit AVX-512 arithmetic, one register per lane vector. An `Avx512` can only be obtained
@@ -1011,7 +1175,7 @@ impl Avx512 {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;
-    // SAFETY (all five): an `Avx512` exists only when the processor has AVX-512F
+    // SAFETY (all six): an `Avx512` exists only when the processor has AVX-512F
     // (`Avx512::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
@@ -1032,6 +1196,14 @@ impl LaneOps for Avx512 {
     #[inline(always)]
     fn mul(self, a: Self::V, b: Self::V) -> Self::V {
         unsafe { std::arch::x86_64::_mm512_mul_pd(a, b) }
+    }
+    #[inline(always)]
+    fn mul_sub(self, c: Self::V, a: Self::V, b: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_fnmadd_pd(a, b, c) }
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        unsafe { std::arch::x86_64::_mm512_fmadd_pd(a, b, c) }
     }
 }
 

@@ -16,6 +16,18 @@
 //! rocs optimize $P --speed 120 --budget 70 --out opt
 //! ```
 //!
+//! All four were regenerated with the commands above for issue 12, which allows a faster solver
+//! whose results move when they stay converged: the substitutions, the predictor's product and
+//! the Newmark update became fused multiply-adds (one rounding where there were two), in the
+//! single run and the lock-step kernels alike. Against the previous pin that moved the
+//! statistics by at most 2.7e-12 relative, the sweep by 7.8e-12 and the Sobol indices by up to
+//! 5.7e-11 (S1 of the fifth variable, −0.109); NN-GA's and CMA-ES's optima by about 3e-12.
+//! EGO's search is not stable under such changes: the maximum of its acquisition is decided by
+//! differences of that size, its 30th evaluation (5th iteration) landed at another point
+//! (objective 9.71275840 instead of 9.71275857) and it went on by another path, to 3.931
+//! instead of 4.108. Every test of
+//! convergence, physics and bit-for-bit equality between the kernels passed unchanged.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change
@@ -165,8 +177,10 @@ fn reference_case_optimum_is_unchanged() {
 /// The converged default (issue 12: `time_step = "auto"`, 0.5 ms here, and 10 elements per
 /// span) is pinned too, in `tests/reference/default/summary.json`: its values at 90, 120 and
 /// 150 km/h, made by `rocs simulate --no-plots` (its `speeds` and `evaluation_window_m` kept)
-/// with the code of the branch that changed the default. They differ from the chen2023 pin
-/// above by the discretisation only (README, "Results on the reference case").
+/// with the code of the branch that changed the default, and regenerated with the fused
+/// operations above (largest change 9.8e-12 relative, σ at 90 km/h, the case nearest a
+/// resonance). They differ from the chen2023 pin above by the discretisation only (README,
+/// "Results on the reference case").
 #[test]
 fn converged_default_statistics_are_unchanged_at_90_120_150_kmh() {
     let dir = scratch("pin_default");

@@ -16,9 +16,12 @@
 use super::SolveError;
 use crate::assembly::Structure;
 #[cfg(target_arch = "x86_64")]
+use crate::linalg::has_fma;
+#[cfg(target_arch = "x86_64")]
 use crate::linalg::{Avx, Avx512};
 use crate::linalg::{
-    BandLdlt, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, LANES,
+    BandLdlt, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, Scalar,
+    LANES,
 };
 
 /// Validated Newmark parameters.
@@ -143,7 +146,23 @@ impl<'s> NewmarkSystem<'s> {
     /// `rhs ← load + M (a₀u + a₂v + a₃a) + C (a₁u + a₄v + a₅a)`: the right-hand side of the
     /// next step for the known loads. Allocates nothing.
     pub fn predict_into(&mut self, load: &[f64], rhs: &mut [f64]) {
-        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(this: &mut NewmarkSystem<'_>, load: &[f64], rhs: &mut [f64]) {
+                this.predict_into_with(load, rhs);
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, load, rhs) };
+        }
+        self.predict_into_with(load, rhs);
+    }
+
+    /// [`Self::predict_into`], inlined into a function compiled for fused multiply-adds when
+    /// the processor has them (see [`has_fma`]).
+    #[inline(always)]
+    fn predict_into_with(&mut self, load: &[f64], rhs: &mut [f64]) {
+        let c = self.coefficients;
         // Iterators, not indices: no bounds checks, so the loop vectorises.
         let state = self
             .displacement
@@ -156,8 +175,7 @@ impl<'s> NewmarkSystem<'s> {
             .zip(self.damping_part.iter_mut())
             .zip(state)
         {
-            *mp = a0 * u + a2 * v + a3 * a;
-            *dp = a1 * u + a4 * v + a5 * a;
+            (*mp, *dp) = product_inputs(Scalar, c, u, v, a);
         }
         self.inertia_and_damping
             .mul_into(&self.mass_part, &self.damping_part, rhs);
@@ -200,17 +218,31 @@ impl<'s> NewmarkSystem<'s> {
 
     /// Accepts `u₁` as the new displacement and updates velocity and acceleration.
     pub fn advance(&mut self, new_displacement: &[f64]) {
-        let [a0, _, a2, a3, _, _] = self.coefficients;
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(this: &mut NewmarkSystem<'_>, new_displacement: &[f64]) {
+                this.advance_with(new_displacement);
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, new_displacement) };
+        }
+        self.advance_with(new_displacement);
+    }
+
+    /// [`Self::advance`], inlined like [`Self::predict_into_with`].
+    #[inline(always)]
+    fn advance_with(&mut self, new_displacement: &[f64]) {
+        let c = self.coefficients;
         let (dt, gamma) = (self.settings.time_step, self.settings.gamma);
+        let one_minus_gamma = 1.0 - gamma;
         let state = self
             .displacement
             .iter_mut()
             .zip(self.velocity.iter_mut())
             .zip(self.acceleration.iter_mut());
         for (((u, v), a), &u1) in state.zip(new_displacement) {
-            let a1 = a0 * (u1 - *u) - a2 * *v - a3 * *a;
-            *v += dt * ((1.0 - gamma) * *a + gamma * a1);
-            *a = a1;
+            (*v, *a) = corrected(Scalar, c, (dt, gamma, one_minus_gamma), (*u, *v, *a), u1);
             *u = u1;
         }
     }
@@ -316,7 +348,7 @@ impl NewmarkLanes {
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(avx) = Avx::detect() {
-            // SAFETY: the processor has AVX (`detect`).
+            // SAFETY: the processor has AVX and FMA (`detect`).
             return unsafe { self.step_avx::<ADVANCE>(avx, load, x) };
         }
         self.step_with::<_, ADVANCE>(Portable, load, x);
@@ -334,9 +366,9 @@ impl NewmarkLanes {
         self.step_with::<_, ADVANCE>(avx512, load, x);
     }
 
-    /// The step compiled for AVX, with its 256-bit arithmetic.
+    /// The step compiled for AVX and FMA, with its 256-bit arithmetic.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
+    #[target_feature(enable = "avx,fma")]
     fn step_avx<const ADVANCE: bool>(
         &mut self,
         avx: Avx,
@@ -394,30 +426,44 @@ impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for Update<'_, O, ADVA
     #[inline(always)]
     fn row(&mut self, j: usize, u1: O::V) -> (O::V, O::V) {
         let o = self.o;
-        let [a0, a1, a2, a3, a4, a5] = self.coefficients;
         let (u, v, a) = (&mut self.u[j], &mut self.v[j], &mut self.a[j]);
+        let c = self.coefficients;
         if ADVANCE {
-            // As NewmarkSystem::advance: a₁ = a₀(u₁ − u) − a₂v − a₃a, v += Δt((1 − γ)a + γa₁).
-            let acc = o.sub(
-                o.sub(o.mul(a0, o.sub(u1, *u)), o.mul(a2, *v)),
-                o.mul(a3, *a),
-            );
-            *v = o.add(
-                *v,
-                o.mul(
-                    self.dt,
-                    o.add(o.mul(self.one_minus_gamma, *a), o.mul(self.gamma, acc)),
-                ),
-            );
-            *a = acc;
+            // As NewmarkSystem::advance.
+            let steps = (self.dt, self.gamma, self.one_minus_gamma);
+            (*v, *a) = corrected(o, c, steps, (*u, *v, *a), u1);
             *u = u1;
         }
         // As NewmarkSystem::predict_into: the inputs of the product with M and C.
-        (
-            o.add(o.add(o.mul(a0, *u), o.mul(a2, *v)), o.mul(a3, *a)),
-            o.add(o.add(o.mul(a1, *u), o.mul(a4, *v)), o.mul(a5, *a)),
-        )
+        product_inputs(o, c, *u, *v, *a)
     }
+}
+
+/// The inputs of the predictor's product of one DOF, `(a₀u + a₂v + a₃a, a₁u + a₄v + a₅a)` (`c`
+/// the six Newmark coefficients), with fused multiply-adds in this order: the formula of the
+/// single run and of the lock-step kernels alike.
+#[inline(always)]
+fn product_inputs<O: LaneOps>(o: O, c: [O::V; 6], u: O::V, v: O::V, a: O::V) -> (O::V, O::V) {
+    (
+        o.mul_add(c[3], a, o.mul_add(c[2], v, o.mul(c[0], u))),
+        o.mul_add(c[5], a, o.mul_add(c[4], v, o.mul(c[1], u))),
+    )
+}
+
+/// The Newmark corrector of one DOF moved from `u` to `u₁`: `(v₁, a₁)` with
+/// `a₁ = a₀(u₁ − u) − a₂v − a₃a` and `v₁ = v + Δt((1 − γ)a + γa₁)` (`steps` = `(Δt, γ, 1 − γ)`),
+/// with fused operations in this order; shared like [`product_inputs`].
+#[inline(always)]
+fn corrected<O: LaneOps>(
+    o: O,
+    c: [O::V; 6],
+    (dt, gamma, one_minus_gamma): (O::V, O::V, O::V),
+    (u, v, a): (O::V, O::V, O::V),
+    u1: O::V,
+) -> (O::V, O::V) {
+    let a1 = o.mul_sub(o.mul_sub(o.mul(c[0], o.sub(u1, u)), c[2], v), c[3], a);
+    let v1 = o.mul_add(dt, o.mul_add(gamma, a1, o.mul(one_minus_gamma, a)), v);
+    (v1, a1)
 }
 
 #[cfg(test)]
@@ -475,7 +521,7 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         {
             if let Some(avx) = Avx::detect() {
-                // SAFETY: the processor has AVX.
+                // SAFETY: the processor has AVX and FMA.
                 let avx = unsafe { avx_steps(avx, start.clone(), &load) };
                 assert_eq!(portable, avx, "AVX");
             }
@@ -484,7 +530,7 @@ mod tests {
                 let avx512 = unsafe { avx512_steps(avx512, start.clone(), &load) };
                 assert_eq!(portable, avx512, "AVX-512");
             }
-            #[target_feature(enable = "avx")]
+            #[target_feature(enable = "avx,fma")]
             fn avx_steps(o: Avx, lanes: NewmarkLanes, load: &[LaneVector]) -> Vec<u64> {
                 steps(o, lanes, load)
             }
