@@ -314,15 +314,20 @@ impl NewmarkLanes {
 
     /// Whether `runs` runs in lock-step cost less than one after the other. A lock-step step
     /// costs all [`LANES`] lanes whatever number of them is used: measured on the reference
-    /// rail (`cargo bench --bench simulate -- rail_step_per_run`), 12.4 µs with AVX-512 and
-    /// 18.6 µs with AVX for 8 lanes, 5.4 µs for a run alone, plus about 0.5 µs per run for its
-    /// own contact step either way: lock-step pays from 3 runs with AVX-512, else from 4.
+    /// rail (`cargo bench --bench simulate -- rail_step_per_run`, session 9), 10.3 µs with
+    /// AVX-512 for 8 lanes, 3.1 µs for a run alone, plus about 0.7 µs per run for its own
+    /// contact step and unit responses either way: lock-step pays from 4 runs with AVX-512.
+    /// Measured with `Interaction::run_lockstep` on the reference case at 100–130 km/h: 3 runs
+    /// 194.5 ms in lock-step against 177.9 ms one by one, 4 runs 202.4 against 227.8 ms.
+    /// With AVX only the 8-lane step was 18.6 µs before the fused
+    /// operations (session 5; not measured since, the bench takes the fastest kernel), about
+    /// 15 µs scaled by the same saving: from 5 runs.
     pub fn pays_for(runs: usize) -> bool {
         #[cfg(target_arch = "x86_64")]
         if Avx512::detect().is_some() {
-            return runs >= 3;
+            return runs >= 4;
         }
-        runs >= 4
+        runs >= 5
     }
 
     /// The first step from the current state: [`NewmarkSystem::predict_into`] then
