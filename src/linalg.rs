@@ -263,7 +263,7 @@ impl BandPairOperator {
     /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
     /// the same bits, much slower).
     #[inline(always)]
-    fn mul_into_with(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+    pub(crate) fn mul_into_with(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
         let (n, w) = (self.size, self.bandwidth);
         let done = match w {
             1 => self.blocks::<3>(x, z, y),
@@ -560,7 +560,7 @@ impl BandLdlt {
     /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
     /// the same bits, much slower).
     #[inline(always)]
-    fn solve_many_with<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
+    pub(crate) fn solve_many_with<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
         match self.bandwidth {
             1 => self.substitute::<1, R>(&mut vs),
             3 => self.substitute::<3, R>(&mut vs),
@@ -1356,6 +1356,36 @@ mod tests {
             operator.rows(0..n, &x, &z, &mut rows);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&blocks), bits(&rows));
+        }
+    }
+
+    proptest! {
+        /// The full and the local solves give the same bits compiled for the processor's fused
+        /// multiply-add (`solve_in_place`, `solve_local_many` on this machine) and as the
+        /// x86-64 baseline compiles them (`f64::mul_add` a library call): what a processor
+        /// without FMA computes. The product is checked the same way by
+        /// `pair_operator_blocks_give_the_bits_of_rows` (its `rows` are baseline code).
+        #[test]
+        fn solves_give_the_same_bits_with_and_without_fma_instructions(
+            n in 1usize..60, b in 0usize..5,
+            values in proptest::collection::vec(-10.0f64..10.0, 64),
+        ) {
+            let f = random_spd_band(n, b, &values).factorize().unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let (mut dispatched, mut baseline) = (rhs.clone(), rhs);
+            f.solve_in_place(&mut dispatched);
+            f.solve_many_with([&mut baseline[..]]);
+            prop_assert_eq!(bits(&dispatched), bits(&baseline));
+            let k = n / 2;
+            let mut unit = vec![0.0; n];
+            unit[k] = 1.0;
+            let (mut dispatched, mut baseline) = (unit.clone(), unit);
+            let loaded = [std::ops::Range { start: k, end: k + 1 }];
+            let rows = f.solve_local_many([&mut dispatched[..]], loaded.clone());
+            let rows_baseline = f.solve_local_many_with([&mut baseline[..]], loaded);
+            prop_assert_eq!(rows, rows_baseline);
+            prop_assert_eq!(bits(&dispatched), bits(&baseline));
         }
     }
 

@@ -177,8 +177,9 @@ impl<'s> NewmarkSystem<'s> {
         {
             (*mp, *dp) = product_inputs(Scalar, c, u, v, a);
         }
+        // The product's own body, inlined here: compiled with the caller's instructions.
         self.inertia_and_damping
-            .mul_into(&self.mass_part, &self.damping_part, rhs);
+            .mul_into_with(&self.mass_part, &self.damping_part, rhs);
         for (r, f) in rhs.iter_mut().zip(load) {
             *r += f;
         }
@@ -481,6 +482,36 @@ mod tests {
     /// bits. The machine running the tests compares those it has: on a processor without
     /// AVX-512 (or AVX) the missing ones are skipped, and the runs themselves take only the
     /// fastest one.
+    /// The single run's step (the product, its inputs, the solve, the corrector) gives the same
+    /// bits whether its loops run compiled for the processor's fused multiply-add (what
+    /// `predict_into`, `solve_in_place` and `advance` do on this machine) or as the x86-64
+    /// baseline compiles them, where `f64::mul_add` is a library call: what a processor without
+    /// FMA computes.
+    #[test]
+    fn single_run_step_gives_the_same_bits_with_and_without_fma_instructions() {
+        let rail = RailModel::vertical_from_case(&Case::reference()).unwrap();
+        let s = &rail.structure;
+        let n = s.mass.size();
+        let u0: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64 * 0.37).sin()).collect();
+        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let load: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
+        let mut dispatched = NewmarkSystem::at_rest(s, settings, u0.clone()).unwrap();
+        let mut baseline = NewmarkSystem::at_rest(s, settings, u0).unwrap();
+        let (mut x, mut y) = (vec![0.0; n], vec![0.0; n]);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for step in 0..10 {
+            dispatched.predict_into(&load, &mut x);
+            dispatched.solve_in_place(&mut x);
+            baseline.predict_into_with(&load, &mut y);
+            baseline.effective.solve_many_with([&mut y[..]]);
+            assert_eq!(bits(&x), bits(&y), "step {step}");
+            dispatched.advance(&x);
+            baseline.advance_with(&y);
+        }
+        assert_eq!(bits(&dispatched.velocity), bits(&baseline.velocity));
+        assert_eq!(bits(&dispatched.acceleration), bits(&baseline.acceleration));
+    }
+
     #[test]
     fn portable_and_vector_lock_step_kernels_agree_bit_for_bit() {
         let mut cases = [Case::reference(), Case::reference()];
