@@ -259,9 +259,8 @@ impl BandPairOperator {
         self.mul_into_with(x, z, y);
     }
 
-    /// [`Self::mul_into`], inlined into a function compiled for the processor's fused
-    /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
-    /// the same bits, much slower).
+    /// [`Self::mul_into`]'s body, inlined into the caller: compiled for fused multiply-adds
+    /// inside a function that enables them (see [`has_fma`]).
     #[inline(always)]
     pub(crate) fn mul_into_with(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
         let (n, w) = (self.size, self.bandwidth);
@@ -446,7 +445,7 @@ impl BandLdlt {
         self.solve_local_many_with(xs, nonzero)
     }
 
-    /// [`Self::solve_local_many`], inlined like [`Self::solve_many_with`]: the rows with a
+    /// [`Self::solve_local_many`]'s body, inlined like [`Self::mul_into_with`]: the rows with a
     /// full band are the unrolled rows of [`Self::substitute`], fused operations in its order.
     #[inline(always)]
     fn solve_local_many_with<const R: usize>(
@@ -556,9 +555,7 @@ impl BandLdlt {
         self.solve_many_with(vs);
     }
 
-    /// [`Self::solve_many`], inlined into a function compiled for the processor's fused
-    /// multiply-add when it has one (without, `f64::mul_add` is the exact software routine:
-    /// the same bits, much slower).
+    /// [`Self::solve_many`]'s body, inlined like [`Self::mul_into_with`].
     #[inline(always)]
     pub(crate) fn solve_many_with<const R: usize>(&self, mut vs: [&mut [f64]; R]) {
         match self.bandwidth {
@@ -1048,21 +1045,28 @@ impl LaneOps for Portable {
     }
     #[inline(always)]
     fn mul_sub(self, c: LaneVector, a: LaneVector, b: LaneVector) -> LaneVector {
-        // Lane by lane: `wide`'s own `mul_add` is a multiply and an add (two roundings)
-        // where the baseline has no fused operation.
-        let (c, a, b) = (c.to_array(), a.to_array(), b.to_array());
-        LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
-            mul_sub(c[l], a[l], b[l])
-        }))
+        lane_by_lane(c, a, b, |c, a, b| Scalar.mul_sub(c, a, b))
     }
     #[inline(always)]
     fn mul_add(self, a: LaneVector, b: LaneVector, c: LaneVector) -> LaneVector {
-        // Lane by lane, as `mul_sub`.
-        let (a, b, c) = (a.to_array(), b.to_array(), c.to_array());
-        LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
-            a[l].mul_add(b[l], c[l])
-        }))
+        lane_by_lane(a, b, c, |a, b, c| Scalar.mul_add(a, b, c))
     }
+}
+
+/// `f` of the three vectors lane by lane, for the fused operations of [`Portable`]: `wide`'s
+/// own `mul_add` is a multiply and an add (two roundings) where the baseline has no fused
+/// operation.
+#[inline(always)]
+fn lane_by_lane(
+    x: LaneVector,
+    y: LaneVector,
+    z: LaneVector,
+    f: impl Fn(f64, f64, f64) -> f64,
+) -> LaneVector {
+    let (x, y, z) = (x.to_array(), y.to_array(), z.to_array());
+    LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
+        f(x[l], y[l], z[l])
+    }))
 }
 
 /// One `f64`: the arithmetic of the single run's loops, so that they and the lock-step kernels
