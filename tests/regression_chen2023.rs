@@ -28,6 +28,16 @@
 //! instead of 4.108. Every test of
 //! convergence, physics and bit-for-bit equality between the kernels passed unchanged.
 //!
+//! Regenerated again for issue 12 in session 10 (`tools/repin.sh`, which runs the commands above
+//! and the default's below), when the response to a unit contact force became a combination
+//! of columns of `K̂⁻¹` solved once per node (`solver::unit_response`) instead of a local solve
+//! of `K̂ s = N(x)` every step: the same response to rounding (tested against the full solve).
+//! Against the session-9 pin: statistics at most 1.9e-12 relative (the minimum at 150 km/h),
+//! the sweep 6.8e-12, the Sobol indices 3.3e-10 relative on the near-zero S1 of the fourth
+//! variable (−0.0090; 2.9e-12 absolute), the converged default's statistics 7.4e-12 (σ at 90
+//! km/h); NN-GA's and DIRECT's optima 3.4e-12. EGO again took another path: 3.886 instead of
+//! 3.931 at the end of its 70 evaluations.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change
@@ -179,7 +189,7 @@ fn reference_case_optimum_is_unchanged() {
 /// 150 km/h, made by `rocs simulate --no-plots` (its `speeds` and `evaluation_window_m` kept)
 /// with the code of the branch that changed the default, and regenerated with the fused
 /// operations above (largest change 9.8e-12 relative, σ at 90 km/h, the case nearest a
-/// resonance). They differ from the chen2023 pin above by the discretisation only (README,
+/// resonance) and with the unit responses from columns (7.4e-12, the same σ). They differ from the chen2023 pin above by the discretisation only (README,
 /// "Results on the reference case").
 #[test]
 fn converged_default_statistics_are_unchanged_at_90_120_150_kmh() {

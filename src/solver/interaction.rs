@@ -3,19 +3,21 @@
 //!
 //! Per step (all buffers allocated once, before the loop):
 //! 1. rail: `K̂ u* = r̂` (known loads: gravity and the inertia/damping terms of the last state),
-//!    and `K̂ s = N(x)`, the rail's response to a unit contact force at `x = v t`; the rail's
-//!    compliance at the contact point is `g = N(x)ᵀ s`. `s` is confined to a few elements
-//!    around the contact point, so it is solved locally ([`crate::linalg::BandLdlt::solve_local_in_place`]);
+//!    and `s = K̂⁻¹ N(x)`, the rail's response to a unit contact force at `x = v t`; the rail's
+//!    compliance at the contact point is `g = N(x)ᵀ s`. `s` combines the columns of `K̂⁻¹` of
+//!    the DOFs under the point, each solved once when the point reaches it
+//!    (`solver::unit_response`);
 //! 2. pantograph: `K̂ₚ z* = r̂ₚ` with `F₀` on the panhead; its compliance `h = (K̂ₚ⁻¹)₀₀` is constant;
 //! 3. the contact force `f` from the condensed penalty law, then `u = u* + f s`, `z = z* − f K̂ₚ⁻¹e₁`.
 //!
-//! The cost per step is one full band solve of the rail, one local solve, and one fused
-//! band product `M p + C q` for the predictor; the pantograph's ≤ 4 DOFs are negligible.
+//! The cost per step is one full band solve of the rail, one fused band product `M p + C q`
+//! for the predictor, and a pass of 4 multiply-adds over the rows of `s`; the pantograph's
+//! ≤ 4 DOFs are negligible.
 //! A study runs 8 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
 //! product, solve and corrector are one interleaved pass, each lane bit for bit its run alone,
 //! while steps 1–3 of each train (a `Train`) are the same code as a single run's.
 //!
-//! With several pantographs, steps 1–2 are done for each one (a local solve `s_k` and a
+//! With several pantographs, steps 1–2 are done for each one (a response `s_k` and a
 //! pantograph predictor per pantograph, the rail predictor once), and step 3 becomes a small
 //! linear complementarity problem: `f_k (1 + k_c h_k) + k_c Σ_l G_kl f_l = t_k` for the
 //! pantographs in contact, `f_k = 0` for the others, with `G_kl = N_kᵀ s_l` the rail's
@@ -29,6 +31,7 @@
 
 use super::contact::PenaltyContact;
 use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
+use super::unit_response::UnitResponse;
 use super::{statics, SolveError};
 use crate::assembly::{gather, pantograph_structure, scatter, Interior, RailModel, Structure};
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
@@ -418,41 +421,11 @@ impl Interaction {
         let mut rail_free = vec![LaneVector::ZERO; n];
         let mut outcome: Vec<Option<Result<(), SolveError>>> = runs.iter().map(|_| None).collect();
         let longest = trains.iter().map(|t| t.n_steps).max().unwrap_or(0);
-        // Lanes whose responses to a unit load are the same bits as an earlier lane's (the
-        // same effective matrix): `same_rail[lane]` lists those earlier lanes.
-        let same_rail: Vec<Vec<usize>> = (0..trains.len())
-            .map(|l| {
-                (0..l)
-                    .filter(|&m| rails[l].same_effective_matrix(&rails[m]))
-                    .collect()
-            })
-            .collect();
         for step in 1..=longest {
             if step == 1 {
                 lanes.solve(&gravity, &mut rail_free);
             } else {
                 lanes.advance_and_solve(&gravity, &mut rail_free);
-            }
-            if Train::starts_batch(step) {
-                // A lane on the same rail as an earlier one, at the same contact points,
-                // takes that lane's unit responses instead of solving them again: the same
-                // inputs give the same bits.
-                for lane in 0..trains.len() {
-                    if outcome[lane].is_some() {
-                        continue;
-                    }
-                    let (before, rest) = trains.split_at_mut(lane);
-                    let train = &mut rest[0];
-                    train.locate_batch(step);
-                    let donor = same_rail[lane]
-                        .iter()
-                        .map(|&m| &before[m])
-                        .find(|d| d.batch_start() == Some(step) && d.same_contact_points(train));
-                    match donor {
-                        Some(donor) => train.adopt_batch(step, donor),
-                        None => train.solve_batch(step, &rails[lane]),
-                    }
-                }
             }
             let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut rail_free);
             for (lane, (train, done)) in trains.iter_mut().zip(&mut outcome).enumerate() {
@@ -544,11 +517,7 @@ impl<'a> Train<'a> {
                     pan_unit,
                     pan_load,
                     pan_free: vec![0.0; n_pan],
-                    rail_units: std::array::from_fn(|_| vec![0.0; n]),
-                    unit_supports: std::array::from_fn(|_| 0..0),
-                    ahead: [(0.0, (([None; 4], [0.0; 4]), Interior::default())); UNIT_BATCH],
-                    slot: 0,
-                    batch_start: None,
+                    rail_unit: UnitResponse::new(n),
                 })
             })
             .collect::<Result<Vec<_>, SolveError>>()?;
@@ -620,89 +589,6 @@ impl<'a> Train<'a> {
         })
     }
 
-    /// Whether step `step` begins a batch of [`UNIT_BATCH`] steps whose unit responses are
-    /// solved together.
-    fn starts_batch(step: usize) -> bool {
-        (step - 1).is_multiple_of(UNIT_BATCH)
-    }
-
-    /// The step whose batch of unit responses the train holds (all its pantographs' are solved
-    /// together), if any.
-    fn batch_start(&self) -> Option<usize> {
-        self.units[0].batch_start
-    }
-
-    /// The contact points of the batch beginning at `step`: the position of each pantograph at
-    /// this step and the next [`UNIT_BATCH`] − 1, and the rail's interpolation and interior
-    /// there (they depend on the position only).
-    fn locate_batch(&mut self, step: usize) {
-        let this = self.interaction;
-        for (c, u) in this.collectors.iter().zip(self.units.iter_mut()) {
-            for (r, ahead) in u.ahead.iter_mut().enumerate() {
-                let t = (step + r) as f64 * self.dt;
-                let x = (c.start + self.speed * t).min(self.length);
-                *ahead = (x, this.rail.point(x));
-            }
-        }
-    }
-
-    /// Whether `other` has located the same contact points, bit for bit.
-    fn same_contact_points(&self, other: &Train<'_>) -> bool {
-        let bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
-        let same =
-            |(x, ((eqs, weights), interior)): &(f64, (Interpolation, Interior)),
-             (y, ((eqs_2, weights_2), interior_2)): &(f64, (Interpolation, Interior))| {
-                bits(*x, *y)
-                    && eqs == eqs_2
-                    && weights.iter().zip(weights_2).all(|(a, b)| bits(*a, *b))
-                    && interior.element == interior_2.element
-                    && bits(interior.xi, interior_2.xi)
-                    && bits(interior.compliance, interior_2.compliance)
-                    && bits(interior.sag, interior_2.sag)
-            };
-        self.units.len() == other.units.len()
-            && (self.units.iter().zip(&other.units))
-                .all(|(u, v)| u.ahead.iter().zip(&v.ahead).all(|(a, b)| same(a, b)))
-    }
-
-    /// Solves the rail's responses to a unit contact force at the located points of the batch
-    /// beginning at `step`, side by side.
-    fn solve_batch(&mut self, step: usize, rail: &NewmarkSystem<'_>) {
-        for u in &mut self.units {
-            let rows: [std::ops::Range<usize>; UNIT_BATCH] = std::array::from_fn(|r| {
-                let (eqs, weights) = u.ahead[r].1 .0;
-                let unit = &mut u.rail_units[r];
-                unit[u.unit_supports[r].clone()].fill(0.0);
-                scatter(&eqs, &weights, 1.0, unit);
-                let loaded = eqs.iter().flatten();
-                let (lo, hi) = (
-                    *loaded.clone().min().expect("a free DOF"),
-                    *loaded.max().expect("a free DOF"),
-                );
-                lo..hi + 1
-            });
-            u.unit_supports =
-                rail.solve_local_many(u.rail_units.each_mut().map(|v| v.as_mut_slice()), rows);
-            u.batch_start = Some(step);
-        }
-    }
-
-    /// Takes the unit responses of the batch beginning at `step` from `donor`, which has the
-    /// same effective matrix and the same contact points: what [`Train::solve_batch`] would
-    /// give, bit for bit, without solving.
-    fn adopt_batch(&mut self, step: usize, donor: &Train<'_>) {
-        for (u, d) in self.units.iter_mut().zip(&donor.units) {
-            for r in 0..UNIT_BATCH {
-                let unit = &mut u.rail_units[r];
-                unit[u.unit_supports[r].clone()].fill(0.0);
-                let rows = d.unit_supports[r].clone();
-                unit[rows.clone()].copy_from_slice(&d.rail_units[r][rows]);
-            }
-            u.unit_supports = d.unit_supports.clone();
-            u.batch_start = Some(step);
-        }
-    }
-
     /// Step `step` (`t = step Δt`): `rail_free` holds the rail's solution for the known loads
     /// `K̂⁻¹ r̂` (value `i` at `rail_free[i · stride + lane]`, `(stride, lane)` = `lanes`); adds
     /// the contact forces' response to it, advances the pantographs, checks and records.
@@ -718,10 +604,6 @@ impl<'a> Train<'a> {
         let at_row = |i: usize| i * stride + lane;
         let np = this.collectors.len();
         let t = step as f64 * self.dt;
-        if Self::starts_batch(step) && self.batch_start() != Some(step) {
-            self.locate_batch(step);
-            self.solve_batch(step, rail);
-        }
         let (at, interiors, positions, forces, units) = (
             &mut self.at,
             &mut self.interiors,
@@ -729,10 +611,11 @@ impl<'a> Train<'a> {
             &mut self.forces,
             &mut self.units,
         );
-        for (k, u) in units.iter_mut().enumerate() {
-            u.slot = (step - 1) % UNIT_BATCH;
-            let (x, (interpolation, interior)) = u.ahead[u.slot];
+        for (k, (c, u)) in this.collectors.iter().zip(units.iter_mut()).enumerate() {
+            let x = (c.start + self.speed * t).min(self.length);
+            let (interpolation, interior) = this.rail.point(x);
             (positions[k], at[k], interiors[k]) = (x, interpolation, interior);
+            u.rail_unit.update(rail, &interpolation);
             u.pan.predict_into(&u.pan_load, &mut u.pan_free);
             u.pan.solve_in_place(&mut u.pan_free);
         }
@@ -749,16 +632,15 @@ impl<'a> Train<'a> {
             }
         };
         let coupled = (0..np)
-            .any(|k| (0..np).any(|l| l != k && overlaps(&units[l].unit_support(), &at[k].0)));
+            .any(|k| (0..np).any(|l| l != k && overlaps(&units[l].rail_unit.rows(), &at[k].0)));
         if !coupled {
             for k in 0..np {
-                let (eqs, weights) = &at[k];
                 let u = &units[k];
                 forces[k] = this.collectors[k].contact.solve_condensed(
                     u.pan_free[0],
                     surface(k, rail_free),
                     u.pan_unit[0],
-                    gather(eqs, weights, u.rail_unit()) + interiors[k].compliance,
+                    u.rail_unit.gather(&at[k]) + interiors[k].compliance,
                 );
             }
         } else {
@@ -771,9 +653,8 @@ impl<'a> Train<'a> {
                         * (units[k].pan_free[0]
                             - (surface(k, rail_free) - c.reference_displacement));
                 for l in 0..np {
-                    let (eqs, weights) = &at[k];
                     a[k][l] = c.stiffness
-                        * (gather(eqs, weights, units[l].rail_unit())
+                        * (units[l].rail_unit.gather(&at[k])
                             + this.rail.interior_cross(&interiors[k], &interiors[l]));
                 }
                 a[k][k] += 1.0 + c.stiffness * units[k].pan_unit[0];
@@ -781,10 +662,7 @@ impl<'a> Train<'a> {
             complementarity(&a, &trial, np, forces);
         }
         for (u, &f) in units.iter().zip(forces.iter()) {
-            let unit = u.rail_unit();
-            for i in u.unit_support() {
-                rail_free[at_row(i)] += f * unit[i];
-            }
+            u.rail_unit.add_scaled(f, rail_free, lanes);
         }
         self.history.time.push(t);
         for k in 0..np {
@@ -867,38 +745,12 @@ struct Unit<'a> {
     pan_unit: Vec<f64>,
     pan_load: Vec<f64>,
     pan_free: Vec<f64>,
-    /// The rail's responses to a unit contact force `K̂⁻¹ N(x)` of [`UNIT_BATCH`] consecutive
-    /// steps, each zero outside its support; the current step's is `slot`.
-    rail_units: [Vec<f64>; UNIT_BATCH],
-    unit_supports: [std::ops::Range<usize>; UNIT_BATCH],
-    /// The position of the contact point at those steps and the rail's interpolation and
-    /// interior deflection there.
-    ahead: [(f64, (Interpolation, Interior)); UNIT_BATCH],
-    slot: usize,
-    /// The step at which the batch held in `rail_units` begins.
-    batch_start: Option<usize>,
+    /// The rail's response to a unit contact force at this step's contact point.
+    rail_unit: UnitResponse,
 }
 
 /// The equations and weights of the rail's vertical displacement at a point.
 type Interpolation = ([Option<usize>; 4], [f64; 4]);
-
-/// Steps whose unit responses are solved together ([`BandLdlt::solve_local_many`]): four
-/// chains side by side hide the latency of each (measured: `cargo bench --bench simulate`).
-///
-/// [`BandLdlt::solve_local_many`]: crate::linalg::BandLdlt::solve_local_many
-const UNIT_BATCH: usize = 4;
-
-impl Unit<'_> {
-    /// The rail's response to a unit contact force at this step.
-    fn rail_unit(&self) -> &[f64] {
-        &self.rail_units[self.slot]
-    }
-
-    /// The rows where [`Unit::rail_unit`] is not zero.
-    fn unit_support(&self) -> std::ops::Range<usize> {
-        self.unit_supports[self.slot].clone()
-    }
-}
 
 /// Whether a local response over `support` reaches any of the equations `eqs`.
 fn overlaps(support: &std::ops::Range<usize>, eqs: &[Option<usize>; 4]) -> bool {
@@ -1100,11 +952,10 @@ mod tests {
     }
 
     /// Runs on one rail share it in lock-step: the group stores the rail once when all lanes
-    /// have it (`NewmarkLanes::is_shared`), and a lane at the same contact points as an
-    /// earlier one on the same rail takes its unit responses. Every lane must still give, bit
-    /// for bit, the run alone: lanes with other pantographs at the same speed (sharing), at
-    /// other speeds and with a second pantograph (not sharing), in a group of one rail and in a
-    /// group where only some lanes share a rail.
+    /// have it (`NewmarkLanes::is_shared`). Every lane must still give, bit for bit, the run
+    /// alone: lanes with other pantographs at the same speed, at other speeds and with a
+    /// second pantograph, in a group of one rail and in a group where only some lanes share a
+    /// rail.
     #[test]
     fn lockstep_runs_on_one_rail_share_it_and_equal_runs_alone_bit_for_bit() {
         let base = short_line();
@@ -1130,15 +981,6 @@ mod tests {
         let window = cases[0].evaluation_window();
         let avg = NewmarkSettings::average_acceleration(5e-4).unwrap();
         let run = |i: usize, kmh: f64| (&interactions[i], kmh / 3.6, avg, window, f64::INFINITY);
-        // The precondition of sharing unit responses holds where it should.
-        let (a, b) = (run(0, 120.0), run(1, 120.0));
-        let mut trains = [a, b].map(|(i, v, s, w, e)| Train::new(i, v, s, w, e).unwrap());
-        trains.iter_mut().for_each(|t| t.locate_batch(1));
-        assert!(trains[0].same_contact_points(&trains[1]));
-        let mut other_speed =
-            Train::new(run(2, 90.0).0, 90.0 / 3.6, avg, window, f64::INFINITY).unwrap();
-        other_speed.locate_batch(1);
-        assert!(!trains[0].same_contact_points(&other_speed));
         let one_rail = [
             run(0, 120.0),
             run(1, 120.0),

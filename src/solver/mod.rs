@@ -7,6 +7,7 @@ pub mod interaction;
 pub mod modal;
 pub mod newmark;
 pub mod statics;
+mod unit_response;
 
 use crate::linalg::LinalgError;
 use thiserror::Error;

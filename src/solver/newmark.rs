@@ -478,10 +478,6 @@ mod tests {
     use crate::assembly::RailModel;
     use crate::case::Case;
 
-    /// The portable, the AVX and the AVX-512 arithmetic of the lock-step kernel give the same
-    /// bits. The machine running the tests compares those it has: on a processor without
-    /// AVX-512 (or AVX) the missing ones are skipped, and the runs themselves take only the
-    /// fastest one.
     /// The single run's step (the product, its inputs, the solve, the corrector) gives the same
     /// bits whether its loops run compiled for the processor's fused multiply-add (what
     /// `predict_into`, `solve_in_place` and `advance` do on this machine) or as the x86-64
@@ -512,6 +508,42 @@ mod tests {
         assert_eq!(bits(&dispatched.acceleration), bits(&baseline.acceleration));
     }
 
+    /// The full solve of the reference rail's effective matrix (602 unknowns, not diagonally
+    /// dominant) against faer's dense Cholesky solve of the same matrix, for a right-hand side
+    /// with every row loaded and for a point load in the middle of the line.
+    #[test]
+    fn effective_matrix_solve_matches_a_dense_solve() {
+        use faer::linalg::solvers::Solve;
+        let rail = RailModel::vertical_from_case(&Case::reference()).unwrap();
+        let s = &rail.structure;
+        let n = s.mass.size();
+        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let system = NewmarkSystem::at_rest(s, settings, vec![0.0; n]).unwrap();
+        let c = settings.coefficients();
+        let matrix = (s.stiffness.linear_combination(1.0, &s.mass, c[0]))
+            .linear_combination(1.0, &s.damping, c[1]);
+        let dense = faer::Mat::<f64>::from_fn(n, n, |i, j| matrix.get(i, j));
+        let llt = dense.llt(faer::Side::Lower).unwrap();
+        let middle = (n - 3) / 2;
+        let everywhere: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).sin()).collect();
+        let mut point = vec![0.0; n];
+        point[middle + 1] = 1.0;
+        for rhs in [everywhere, point] {
+            let mut x = rhs.clone();
+            system.solve_in_place(&mut x);
+            let reference = llt.solve(faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]));
+            let largest = (0..n).map(|i| reference[(i, 0)].abs()).fold(0.0, f64::max);
+            for (i, xi) in x.iter().enumerate() {
+                let error = (xi - reference[(i, 0)]).abs() / largest;
+                assert!(error < 1e-12, "row {i}: {error:e} of the largest value");
+            }
+        }
+    }
+
+    /// The portable, the AVX and the AVX-512 arithmetic of the lock-step kernel give the same
+    /// bits. The machine running the tests compares those it has: on a processor without
+    /// AVX-512 (or AVX) the missing ones are skipped, and the runs themselves take only the
+    /// fastest one.
     #[test]
     fn portable_and_vector_lock_step_kernels_agree_bit_for_bit() {
         let mut cases = [Case::reference(), Case::reference()];
