@@ -376,19 +376,6 @@ impl BandLdlt {
         self.size
     }
 
-    /// Whether `other` is the same factorisation, bit for bit (so that every solve with it
-    /// gives the same bits).
-    pub fn same_bits(&self, other: &BandLdlt) -> bool {
-        let bits = |a: &[f64], b: &[f64]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-        };
-        self.size == other.size
-            && self.bandwidth == other.bandwidth
-            && bits(&self.lower, &other.lower)
-            && bits(&self.upper, &other.upper)
-            && bits(&self.inv_diag, &other.inv_diag)
-    }
-
     /// Solves `A x = rhs` in place; allocates nothing.
     pub fn solve_in_place(&self, x: &mut [f64]) {
         self.solve_many([x]);

@@ -348,7 +348,7 @@ impl Interaction {
     /// [`History::max_support_uplift`].
     ///
     /// Per step: one rail predictor and full band solve `K̂ u* = r̂`; per pantograph `k`, its
-    /// position `x_k = x_k0 + v t`, the local solve `K̂ s_k = N(x_k)` and its own predictor
+    /// position `x_k = x_k0 + v t`, its response `s_k = K̂⁻¹ N(x_k)` and its own predictor
     /// `z*_k`; the contact forces from the condensed law (one pantograph, or pantographs whose
     /// local responses do not overlap: `f_k = max(0, t_k / (1 + k_c (h_k + g_kk)))`; else the
     /// small complementarity problem of the module docs); then `u = u* + Σ f_k s_k`,

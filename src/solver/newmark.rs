@@ -200,12 +200,6 @@ impl<'s> NewmarkSystem<'s> {
         self.effective.solve_pair_in_place(x, y);
     }
 
-    /// Whether `other` has the same effective matrix, bit for bit: its solves (and so its
-    /// responses to unit loads) are then the same bits as this one's.
-    pub fn same_effective_matrix(&self, other: &NewmarkSystem<'_>) -> bool {
-        self.effective.same_bits(&other.effective)
-    }
-
     /// Solves `K̂ x = rhs` in place for `R` right-hand sides, each zero outside its rows
     /// `nonzero[r]`; returns the rows where each solution is not negligible (see
     /// [`BandLdlt::solve_local_in_place`] and [`BandLdlt::solve_local_many`]).
