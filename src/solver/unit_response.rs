@@ -215,12 +215,11 @@ mod tests {
         (s, unit.rows())
     }
 
-    /// Points along a short reference line, and its rail's Newmark system at the default step.
-    fn rail_and_points() -> (Interaction, NewmarkSettings, Vec<f64>) {
+    /// A short reference line, and points along it.
+    fn line_and_points() -> (Interaction, Vec<f64>) {
         let mut case = Case::reference();
         case.line.n_spans = 4;
         let interaction = Interaction::new(&case).unwrap();
-        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
         let length = *interaction.rail.mesh.node_x.last().unwrap();
         // Every 0.037 m (not a divisor of the element length), and both ends.
         let mut points: Vec<f64> = (0..)
@@ -228,7 +227,14 @@ mod tests {
             .take_while(|&x| x < length)
             .collect();
         points.push(length);
-        (interaction, settings, points)
+        (interaction, points)
+    }
+
+    /// The rail's Newmark system at the default step, at rest in the standstill equilibrium.
+    fn rail_system(interaction: &Interaction) -> NewmarkSystem<'_> {
+        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let u0 = interaction.standstill.clone();
+        NewmarkSystem::at_rest(&interaction.rail.structure, settings, u0).unwrap()
     }
 
     /// Against the independent computation: the full band solve of `K̂ s = N(x)` at each point
@@ -236,13 +242,8 @@ mod tests {
     /// largest value).
     #[test]
     fn combined_columns_give_the_solve_of_the_point_load() {
-        let (interaction, settings, points) = rail_and_points();
-        let rail = NewmarkSystem::at_rest(
-            &interaction.rail.structure,
-            settings,
-            interaction.standstill.clone(),
-        )
-        .unwrap();
+        let (interaction, points) = line_and_points();
+        let rail = rail_system(&interaction);
         let n = interaction.standstill.len();
         let mut unit = UnitResponse::new(n);
         let mut worst: f64 = 0.0;
@@ -290,13 +291,8 @@ mod tests {
     /// same bits after a walk forward, a walk backward and a jump, as from an empty cache.
     #[test]
     fn response_depends_only_on_the_point() {
-        let (interaction, settings, points) = rail_and_points();
-        let rail = NewmarkSystem::at_rest(
-            &interaction.rail.structure,
-            settings,
-            interaction.standstill.clone(),
-        )
-        .unwrap();
+        let (interaction, points) = line_and_points();
+        let rail = rail_system(&interaction);
         let n = interaction.standstill.len();
         let bits = |unit: &UnitResponse| {
             let (s, rows) = materialised(unit, n);
