@@ -41,19 +41,22 @@ def test_rocs_releases_the_gil(call):
 def test_two_python_threads_simulate_concurrently():
     # Two Python threads, each running three simulations on one Rust thread, against the same
     # six runs in one thread, and on two threads inside Rust (no GIL involved). Three runs each
-    # (0.1-0.2 s per run at the default) keep the timings well above scheduling noise. Released GIL:
-    # the two Python threads take about the Rust-parallel time; held GIL: the sequential time.
+    # at 40 km/h (3.75 times the steps of a run at 150 km/h, which took only 0.03 s by session
+    # 10, so that the fixed costs of each call and scheduling noise weighed too much) keep the
+    # timings well above scheduling noise. Released GIL: the two Python threads take about the
+    # Rust-parallel time; held GIL: the sequential time.
     case = rocs.Case.reference()
+    speed_kmh = 40
 
     def one():
-        rocs.simulate_many([case] * 3, 150, threads=1)
+        rocs.simulate_many([case] * 3, speed_kmh, threads=1)
 
     def sequential():
         one()
         one()
 
     def rust_parallel():
-        rocs.simulate_many([case] * 6, 150, threads=2)
+        rocs.simulate_many([case] * 6, speed_kmh, threads=2)
 
     def python_threads():
         threads = [threading.Thread(target=one) for _ in range(2)]
