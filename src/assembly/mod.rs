@@ -388,10 +388,20 @@ impl RailModel {
 
 /// `Σ wᵢ u[eqᵢ]` over the free equations: a displacement interpolated at a point.
 pub fn gather(equations: &[Option<usize>; 4], weights: &[f64; 4], u: &[f64]) -> f64 {
+    gather_by(equations, weights, |i| u[i])
+}
+
+/// [`gather`] of the values `value(i)` of equation `i`, however they are stored (one lane of
+/// interleaved values, a combination of columns): the same sum in the same order.
+pub fn gather_by(
+    equations: &[Option<usize>; 4],
+    weights: &[f64; 4],
+    value: impl Fn(usize) -> f64,
+) -> f64 {
     equations
         .iter()
         .zip(weights)
-        .filter_map(|(e, w)| e.map(|i| w * u[i]))
+        .filter_map(|(e, w)| e.map(|i| w * value(i)))
         .sum()
 }
 

@@ -33,7 +33,9 @@ use super::contact::PenaltyContact;
 use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
 use super::unit_response::UnitResponse;
 use super::{statics, SolveError};
-use crate::assembly::{gather, pantograph_structure, scatter, Interior, RailModel, Structure};
+use crate::assembly::{
+    gather, gather_by, pantograph_structure, scatter, Interior, RailModel, Structure,
+};
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
 use crate::linalg::{LaneVector, LANES};
 use crate::mesh::Dof;
@@ -732,11 +734,7 @@ fn gather_lane(
     u: &[f64],
     (stride, lane): (usize, usize),
 ) -> f64 {
-    equations
-        .iter()
-        .zip(weights)
-        .filter_map(|(e, w)| e.map(|i| w * u[i * stride + lane]))
-        .sum()
+    gather_by(equations, weights, |i| u[i * stride + lane])
 }
 
 /// Time-loop state of one pantograph.

@@ -518,10 +518,9 @@ mod tests {
             .linear_combination(1.0, &s.damping, c[1]);
         let dense = faer::Mat::<f64>::from_fn(n, n, |i, j| matrix.get(i, j));
         let llt = dense.llt(faer::Side::Lower).unwrap();
-        let middle = (n - 3) / 2;
         let everywhere: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).sin()).collect();
         let mut point = vec![0.0; n];
-        point[middle + 1] = 1.0;
+        point[n / 2] = 1.0;
         for rhs in [everywhere, point] {
             let mut x = rhs.clone();
             system.solve_in_place(&mut x);

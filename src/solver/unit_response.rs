@@ -13,6 +13,7 @@
 //! [`BandLdlt::solve_local_in_place`]: crate::linalg::BandLdlt::solve_local_in_place
 
 use super::newmark::NewmarkSystem;
+use crate::assembly::gather_by;
 use std::ops::Range;
 
 /// Columns kept: the 4 DOFs of the current element, and 2 spare ones so that a column is
@@ -94,10 +95,7 @@ impl UnitResponse {
     /// `N(y)ᵀ s` for the interpolation `(eqs, weights)` of a point `y`: the rail's deflection at
     /// `y` under the unit load (the compliance, `y` the point itself).
     pub(crate) fn gather(&self, (eqs, weights): &([Option<usize>; 4], [f64; 4])) -> f64 {
-        eqs.iter()
-            .zip(weights)
-            .filter_map(|(e, w)| e.map(|i| w * self.at(i)))
-            .sum()
+        gather_by(eqs, weights, |i| self.at(i))
     }
 
     /// The rows outside which `s` is zero.
