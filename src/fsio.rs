@@ -26,6 +26,39 @@ use std::sync::Mutex;
 /// Prefix of every temporary file name.
 const TMP_PREFIX: &str = ".rocs-tmp~";
 
+/// Why a folder cannot receive a command's outputs ([`check_output_folder`]).
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum OutputFolderError {
+    /// The path exists and is not a folder.
+    #[error("--out {0}: exists and is not a folder (give a folder, new or existing)")]
+    NotAFolder(PathBuf),
+    /// A parent of the path exists and is not a folder, so the folder cannot be created.
+    #[error("--out {0}: cannot be created, its parent {1} is not a folder")]
+    ParentNotAFolder(PathBuf, PathBuf),
+}
+
+/// Checks, before any work and without writing anything, that `dir` can receive a command's
+/// outputs: it is a folder, or it does not exist and its nearest existing parent is a folder.
+/// Why before: the outputs are written after the simulations, and a run of minutes should not
+/// fail on its last step for a mistyped `--out`.
+pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
+    if dir.exists() {
+        return if dir.is_dir() {
+            Ok(())
+        } else {
+            Err(OutputFolderError::NotAFolder(dir.to_path_buf()))
+        };
+    }
+    match dir.ancestors().skip(1).find(|a| a.exists()) {
+        Some(parent) if !parent.is_dir() => Err(OutputFolderError::ParentNotAFolder(
+            dir.to_path_buf(),
+            parent.to_path_buf(),
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// Writes `bytes` to `path` atomically and durably (see the module documentation). The
 /// directory is created if needed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -266,6 +299,29 @@ mod tests {
         );
         write_atomic_with(&path, |tmp| std::fs::write(tmp, b"new")).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn output_folders_are_checked_without_writing() {
+        let dir = std::env::temp_dir().join(format!("rocs_out_check_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("afile");
+        std::fs::write(&file, "x").unwrap();
+        assert_eq!(check_output_folder(&dir), Ok(()));
+        assert_eq!(check_output_folder(&dir.join("new/deeper")), Ok(()));
+        assert!(!dir.join("new").exists(), "nothing created");
+        assert_eq!(
+            check_output_folder(&file),
+            Err(OutputFolderError::NotAFolder(file.clone()))
+        );
+        assert_eq!(
+            check_output_folder(&file.join("sub")),
+            Err(OutputFolderError::ParentNotAFolder(
+                file.join("sub"),
+                file.clone()
+            ))
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -80,9 +80,29 @@ impl ModesResult {
     }
 }
 
+/// The most unknowns of a rail whose modes [`analyse`] computes (about 20 s and 0.5 GB on 2
+/// cores; the reference rail has 602).
+pub const MAX_MODAL_UNKNOWNS: usize = 3000;
+
 /// The modal view of `case` at its speeds, with `harmonics` harmonics of v/L.
 pub fn analyse(case: &Case, harmonics: usize) -> Result<ModesResult, SolveError> {
     let rail = RailModel::from_case(case).map_err(SolveError::from)?;
+    // The rail's modes come from a dense eigenproblem: O(n³) time, O(n²) memory. Refused
+    // above a size that takes seconds, before any of that work.
+    let unknowns = rail.structure.stiffness.size();
+    if unknowns > MAX_MODAL_UNKNOWNS {
+        let spans = case.line.n_spans;
+        return Err(SolveError::InvalidSetting {
+            name: "line.n_spans".into(),
+            value: spans as f64,
+            allowed: format!(
+                "1..={} for `rocs modes` with {} elements per span: the rail's modes are a dense \
+                 eigenproblem, limited to {MAX_MODAL_UNKNOWNS} unknowns (this line has {unknowns})",
+                (spans * MAX_MODAL_UNKNOWNS / unknowns).max(1),
+                case.line.elements_per_span
+            ),
+        });
+    }
     let modes = modal::rail_modes(&rail)?;
     let bending: Vec<f64> = modes
         .iter()

@@ -50,6 +50,10 @@ use thiserror::Error;
 pub const MAX_SPACING_DEVIATION: f64 = 0.05;
 
 /// Failures of a validation.
+/// The largest force a measured record may hold \[N\]: static contact forces are 70–150 N and
+/// measured peaks a few hundred, so a value of 1 MN is a unit or column mistake.
+pub const MAX_RECORD_FORCE_N: f64 = 1e6;
+
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ValidationError {
@@ -124,6 +128,23 @@ pub enum ValidationError {
         column: String,
         /// Cell text.
         value: String,
+    },
+    /// Occurs when a force is beyond any pantograph's (|F| > [`MAX_RECORD_FORCE_N`]): a
+    /// unit or column mistake, or a corrupt record.
+    #[error(
+        "{path}, line {line}: column {column:?} = {value:e} N is not a contact force: |F| must be at most {max:e} N (a unit or column mistake?)"
+    )]
+    ImplausibleForce {
+        /// The file.
+        path: String,
+        /// Line number in the file.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// The force \[N\].
+        value: f64,
+        /// The bound \[N\].
+        max: f64,
     },
     /// Occurs when positions or times do not increase strictly.
     #[error("{path}, line {line}: {column} = {value} does not increase (previous {previous}); positions or times must increase strictly")]
@@ -788,6 +809,15 @@ pub fn parse_record(
         };
         let xv = cell(xi, &x_column)?;
         let fv = cell(fi, &force_column)? * force_unit.to_newton();
+        if fv.abs() > MAX_RECORD_FORCE_N {
+            return Err(ValidationError::ImplausibleForce {
+                path,
+                line,
+                column: force_column,
+                value: fv,
+                max: MAX_RECORD_FORCE_N,
+            });
+        }
         if let Some(&previous) = x.last() {
             if xv <= previous {
                 return Err(ValidationError::NotIncreasing {
@@ -1533,6 +1563,11 @@ mod tests {
         let e = bad("position_m,force_N\n0,1\n1,nan\n2,1\n3,1\n", &opts);
         assert!(
             matches!(e, ValidationError::BadValue { line: 3, .. }),
+            "{e}"
+        );
+        let e = bad("position_m,force_N\n0,1\n1,1e200\n2,1\n3,1\n", &opts);
+        assert!(
+            matches!(e, ValidationError::ImplausibleForce { line: 3, .. }),
             "{e}"
         );
         let e = bad("position_m,force_N\n0,1\n1,1\n1,1\n3,1\n", &opts);

@@ -56,6 +56,46 @@ fn simulate_writes_summary_csv_and_plots() {
     assert!(summary["rocs_version"].is_string());
 }
 
+/// A second run at fewer speeds removes the files of the speed it no longer has, and no file
+/// of the user's that only starts like one of rocs's.
+#[test]
+fn simulate_removes_its_stale_files_but_no_others() {
+    let dir = scratch("simulate_stale");
+    let res = dir.join("res");
+    let run = |speeds: &str| {
+        let mut args = vec!["simulate", "--speed", speeds, "--no-plots", "--out", "res"];
+        args.extend(SHORT);
+        let out = rocs(&args, &dir);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    run("90,150");
+    let mine = [
+        "contact_force_measured.csv",
+        "spectrum_paper.svg",
+        "histogram_notes.png",
+        "contact_force_150.csv.bak",
+    ];
+    for f in mine {
+        std::fs::write(res.join(f), "keep").unwrap();
+    }
+    run("90");
+    assert!(res.join("contact_force_90.csv").is_file());
+    for gone in [
+        "contact_force_150.csv",
+        "spectrum_150.csv",
+        "histogram_150.csv",
+    ] {
+        assert!(!res.join(gone).exists(), "{gone} should be removed");
+    }
+    for f in mine {
+        assert_eq!(std::fs::read_to_string(res.join(f)).unwrap(), "keep", "{f}");
+    }
+}
+
 #[test]
 fn case_prints_the_commented_reference_case_that_parses_back() {
     let dir = scratch("case_roundtrip");
@@ -155,6 +195,84 @@ fn non_positive_or_non_finite_values_are_rejected_by_name() {
         &[],
         "`contact.stiffness` = NaN: must be a finite number",
     );
+}
+
+#[test]
+fn a_repeated_speed_is_rejected() {
+    rejected(
+        "repeated_speed",
+        &["--speed", "120,90,120"],
+        &[],
+        "`simulation.speeds_kmh[2]` = 120: repeats simulation.speeds_kmh[0]",
+    );
+}
+
+/// An `--out` that cannot be a folder is refused before any simulation, exit 2, and nothing
+/// is written (before, the run failed at its end with exit 1 and partial outputs).
+#[test]
+fn an_output_path_that_is_a_file_is_rejected_before_the_runs() {
+    let dir = scratch("out_is_a_file");
+    std::fs::write(dir.join("afile"), "mine").unwrap();
+    for out in ["afile", "afile/sub"] {
+        let o = rocs(&["simulate", "--speed", "120", "--out", out], &dir);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{out}: {stderr}");
+        assert!(
+            stderr.contains("--out") && stderr.contains("not a folder"),
+            "{stderr}"
+        );
+        assert!(o.stdout.is_empty(), "{out}: nothing simulated");
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("afile")).unwrap(), "mine");
+}
+
+/// `rocs modes` refuses a rail too large for its dense eigenproblem before building it,
+/// naming the field and its range (it used to exhaust the memory and panic).
+#[test]
+fn modes_refuses_a_rail_too_large_for_its_eigenproblem() {
+    let dir = scratch("modes_too_large");
+    let o = rocs(
+        &["modes", "--speed", "120", "--set", "line.n_spans=10000"],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("`line.n_spans` = 10000") && stderr.contains("3000 unknowns"),
+        "{stderr}"
+    );
+    let o = rocs(&["modes", "--speed", "120", "--harmonics", "0"], &dir);
+    assert_eq!(o.status.code(), Some(2), "harmonics 0 refused");
+}
+
+/// A space file that cannot be read is bad input (exit 2), like one that does not parse.
+#[test]
+fn a_missing_space_file_is_bad_input() {
+    let dir = scratch("missing_space");
+    let o = rocs(
+        &[
+            "sweep",
+            "--speed",
+            "120",
+            "--space",
+            "missing.toml",
+            "--out",
+            "s",
+        ],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("missing.toml"), "{stderr}");
+    assert!(!dir.join("s").exists());
+    let o = rocs(&["merge", "--out", "m", "nosuchdir"], &dir);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!dir.join("m").exists(), "merge wrote nothing");
 }
 
 #[test]

@@ -1177,6 +1177,17 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
         ));
     }
     let speeds_kmh = each("simulation.speeds_kmh", &s.speeds_kmh, positive)?;
+    for (i, &v) in speeds_kmh.iter().enumerate() {
+        if let Some(j) = speeds_kmh[..i].iter().position(|&w| w == v) {
+            return Err(CaseError::range(
+                format!("simulation.speeds_kmh[{i}]"),
+                v,
+                &format!(
+                    "repeats simulation.speeds_kmh[{j}]: list each speed once (a speed's outputs are named by it)"
+                ),
+            ));
+        }
+    }
     let window = to_m - from_m;
     for (i, &v) in speeds_kmh.iter().enumerate() {
         let time_step = time_step.at(v, element_length, filter_cutoff);
@@ -1522,6 +1533,10 @@ mod tests {
             ("line.span_length=nan", "line.span_length"),
             ("simulation.speeds_kmh=[90, -5]", "simulation.speeds_kmh[1]"),
             ("simulation.speeds_kmh=[0.001]", "simulation.speeds_kmh[0]"),
+            (
+                "simulation.speeds_kmh=[90, 120, 90]",
+                "simulation.speeds_kmh[2]",
+            ),
             // Too fast for a fixed step (`auto` shortens the step with the speed).
             (
                 "simulation.time_step=1e-3; simulation.speeds_kmh=[5000]",

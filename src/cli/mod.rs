@@ -72,6 +72,13 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             Some(e.is_input_error())
         } else if let Some(e) = cause.downcast_ref::<UsageError>() {
             Some(e.is_input_error())
+        } else if let Some(e) = cause.downcast_ref::<rocs::solver::SolveError>() {
+            Some(e.is_input_error())
+        } else if cause
+            .downcast_ref::<rocs::fsio::OutputFolderError>()
+            .is_some()
+        {
+            Some(true)
         } else {
             cause
                 .downcast_ref::<slurm::SlurmError>()
@@ -98,11 +105,14 @@ impl UsageError {
 
 /// A built-in space by name, or a space file (`*.toml`).
 pub fn space(name_or_file: &str, tree: &CaseTree) -> Result<rocs::study::space::Space> {
-    use anyhow::Context;
     let path = std::path::Path::new(name_or_file);
     Ok(if path.extension().is_some_and(|e| e == "toml") {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read space file {}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            UsageError(format!(
+                "--space {}: cannot read the file: {e}",
+                path.display()
+            ))
+        })?;
         rocs::study::space::Space::from_toml(&text, name_or_file, tree)?
     } else {
         rocs::study::space::Space::builtin(name_or_file, tree)?

@@ -20,12 +20,12 @@ pub struct ModesArgs {
     /// Speeds [km/h], comma-separated; default: simulation.speeds_kmh of the case.
     #[arg(long, value_delimiter = ',', value_name = "KMH")]
     speed: Vec<f64>,
-    /// Number of rail bending modes to list.
-    #[arg(long, default_value_t = 40)]
-    count: usize,
-    /// Harmonics of v/L to list.
-    #[arg(long, default_value_t = 4)]
-    harmonics: usize,
+    /// Number of rail bending modes to list, 1 to 10000.
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u16).range(1..=10000))]
+    count: u16,
+    /// Harmonics of v/L to list (v/L itself is the first), 1 to 20.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u8).range(1..=20))]
+    harmonics: u8,
     /// Also write everything as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -40,7 +40,7 @@ fn join(f: &[f64]) -> String {
 
 pub fn run(args: &ModesArgs) -> Result<()> {
     let case = args.case.build(&args.speed)?;
-    let m = rocs::modes::analyse(&case, args.harmonics)?;
+    let m = rocs::modes::analyse(&case, usize::from(args.harmonics))?;
     let l = m.span_length;
     outln!("Rail on its supports ({} spans × {l} m):", m.n_spans);
     outln!(
@@ -49,7 +49,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         m.span_pinned_pinned,
         m.span_bounce
     );
-    let shown = &m.rail_bending[..args.count.min(m.rail_bending.len())];
+    let shown = &m.rail_bending[..usize::from(args.count).min(m.rail_bending.len())];
     outln!("  first {} bending modes [Hz]:", shown.len());
     for chunk in shown.chunks(10) {
         outln!(
@@ -76,15 +76,16 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         join(&m.pantograph_in_contact)
     );
     let mut header = vec!["speed [km/h]".to_string(), "v/L [Hz]".to_string()];
-    header.extend((2..=args.harmonics).map(|k| format!("{k}·v/L [Hz]")));
+    header.extend((2..=usize::from(args.harmonics)).map(|k| format!("{k}·v/L [Hz]")));
     header.push("nearest rail mode to v/L [Hz]".into());
     if let Some(p) = periodic.first() {
         header.push(format!("v/L ÷ f_periodic ({p:.3} Hz)"));
     }
     let mut t = Table::new(&header.iter().map(String::as_str).collect::<Vec<_>>());
     for s in &m.speeds {
-        let mut row = vec![format!("{}", s.speed_kmh)];
-        row.extend(s.harmonics.iter().map(|h| format!("{h:.3}")));
+        // v/L, then its harmonics from the second: the header's columns whatever the count.
+        let mut row = vec![format!("{}", s.speed_kmh), format!("{:.3}", s.span_passing)];
+        row.extend(s.harmonics.iter().skip(1).map(|h| format!("{h:.3}")));
         row.push(s.nearest_bending.map_or("-".into(), |f| format!("{f:.3}")));
         if let Some(p) = periodic.first() {
             row.push(format!("{:.3}", s.span_passing / p));

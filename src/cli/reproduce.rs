@@ -37,6 +37,7 @@ pub struct ReproduceArgs {
 }
 
 pub fn run(args: &ReproduceArgs) -> Result<()> {
+    rocs::fsio::check_output_folder(&args.out)?;
     let start = std::time::Instant::now();
     let reproduction = Reproduction {
         tree: args.case.tree(&[])?,

@@ -21,7 +21,8 @@ window, half-overlapping, mean removed per segment)\n  \
 spectrum_<speed>.svg|png     both PSDs up to 2× the cut-off, v/L and harmonics marked\n  \
 histogram_<speed>.csv|svg|png  filtered force in the window (Scott bins), density_per_N\n                               \
 beside the normal density of the same mean and σ\n\
-contact_force_, spectrum_ and histogram_ files of speeds not simulated this time are removed.")]
+The contact_force_<speed>, spectrum_<speed> and histogram_<speed> files of speeds not simulated this\n\
+time are removed (only names of that exact form: your own files in --out are never touched).")]
 pub struct SimulateArgs {
     #[command(flatten)]
     case: CaseArgs,
@@ -43,6 +44,7 @@ pub struct SimulateArgs {
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let case = args.case.build(&args.speed)?;
+    rocs::fsio::check_output_folder(&args.out)?;
     let start = std::time::Instant::now();
     let runs = simulation::simulate(&case)?;
     let mut summary = Summary::new(&case, &runs);

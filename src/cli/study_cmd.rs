@@ -37,9 +37,9 @@ pub struct StudyArgs {
     /// Run only slice K of N (0 <= K < N) of the study; join the slices with `rocs merge`.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Worker threads, 1 to 1024 (default: all cores). Results do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
 }
 
 impl StudyArgs {
@@ -69,7 +69,7 @@ impl StudyArgs {
             resume: self.resume,
             force: self.force,
             shard: self.shard.as_deref().map(Shard::parse).transpose()?,
-            threads: self.threads,
+            threads: self.threads.map(usize::from),
         })
     }
 }

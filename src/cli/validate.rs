@@ -143,6 +143,7 @@ pub fn run(args: &ValidateArgs) -> Result<ExitCode> {
         }),
     };
     let measured = validation::read_measured(&args.measured, &options)?;
+    rocs::fsio::check_output_folder(&args.out)?;
     let source = args.measured.display().to_string();
     let v: Validation = validation::validate(
         &case,

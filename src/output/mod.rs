@@ -133,6 +133,23 @@ pub fn remove_stale(
     Ok(removed)
 }
 
+/// Whether `name` is `<prefix><speed><suffix>` with `<speed>` a label that [`speed_label`]
+/// writes and `<suffix>` one of `suffixes`: the name of a file rocs writes per speed. The stale
+/// files a command removes are matched with it, so that a user's file that merely starts the
+/// same way (`contact_force_measured.csv`) is never touched.
+pub fn is_speed_file(name: &str, prefix: &str, suffixes: &[&str]) -> bool {
+    let Some(rest) = name.strip_prefix(prefix) else {
+        return false;
+    };
+    suffixes.iter().any(|suffix| {
+        rest.strip_suffix(suffix).is_some_and(|label| {
+            label
+                .parse::<f64>()
+                .is_ok_and(|v| v.is_finite() && v > 0.0 && speed_label(v) == label)
+        })
+    })
+}
+
 /// `<stem>.svg` and `<stem>.png`, the files a figure writes.
 pub fn figure_files(stem: &Path) -> [PathBuf; 2] {
     let with = |ext: &str| {
@@ -169,6 +186,37 @@ pub fn speed_label(speed_kmh: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn speed_files_are_told_from_names_that_only_start_the_same_way() {
+        let csv = [".csv"];
+        assert!(is_speed_file(
+            "contact_force_120.csv",
+            "contact_force_",
+            &csv
+        ));
+        assert!(is_speed_file(
+            "contact_force_92.5.csv",
+            "contact_force_",
+            &csv
+        ));
+        for other in [
+            "contact_force_measured.csv",
+            "contact_force_.csv",
+            "contact_force_120.csv.bak",
+            "contact_force_0120.csv",
+            "contact_force_-5.csv",
+            "contact_force_inf.csv",
+            "contact_force_120.svg",
+        ] {
+            assert!(!is_speed_file(other, "contact_force_", &csv), "{other}");
+        }
+        assert!(is_speed_file(
+            "spectrum_90.png",
+            "spectrum_",
+            &[".csv", ".svg", ".png"]
+        ));
+    }
 
     #[test]
     fn readable_numbers_drop_trailing_zeros_and_use_exponents_for_large_ones() {

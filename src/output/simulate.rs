@@ -3,7 +3,10 @@
 
 use super::plot::{self, BarFigure, BarGroup, LineFigure, Panel, Series};
 use super::table::Table;
-use super::{figure_files, remove_stale, speed_label, write_columns_csv, write_json, OutputError};
+use super::{
+    figure_files, is_speed_file, remove_stale, speed_label, write_columns_csv, write_json,
+    OutputError,
+};
 use crate::case::Case;
 use crate::simulation::{Run, Summary};
 use std::path::{Path, PathBuf};
@@ -71,7 +74,7 @@ pub fn write(
     }
     remove_stale(
         dir,
-        |n| n.starts_with("contact_force_") && n.ends_with(".csv"),
+        |n| is_speed_file(n, "contact_force_", &[".csv"]),
         &written,
     )?;
     Ok(written)

@@ -208,11 +208,16 @@ pub fn write(dir: &Path, result: &SobolResult) -> Result<(), OutputError> {
             )?);
         }
     }
-    let owned = |n: &str| {
-        (n.starts_with("outputs_") && n.ends_with(".csv"))
-            || n == "s2.csv"
-            || (n.starts_with("sobol_") && (n.ends_with(".svg") || n.ends_with(".png")))
+    // `sobol[_s2]_<quantity>_<speed>.svg|png`: the quantity's column name may hold `_`, the
+    // speed label is the last part.
+    let figure = |n: &str| {
+        n.rsplit_once('_').is_some_and(|(head, last)| {
+            head.starts_with("sobol_")
+                && super::is_speed_file(&format!("_{last}"), "_", &[".svg", ".png"])
+        })
     };
+    let owned =
+        |n: &str| super::is_speed_file(n, "outputs_", &[".csv"]) || n == "s2.csv" || figure(n);
     remove_stale(dir, owned, &written)?;
     Ok(())
 }

@@ -374,8 +374,9 @@ pub fn write_force_views(
     super::remove_stale(
         dir,
         |n| {
-            (n.starts_with("spectrum_") || n.starts_with("histogram_"))
-                && (n.ends_with(".csv") || n.ends_with(".svg") || n.ends_with(".png"))
+            let views = [".csv", ".svg", ".png"];
+            super::is_speed_file(n, "spectrum_", &views)
+                || super::is_speed_file(n, "histogram_", &views)
         },
         &written,
     )?;

@@ -44,6 +44,9 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum StatsError {
+    /// Occurs when the variance of finite values overflows (values near 1e154 or larger).
+    #[error("the force's variance overflows: values too large (|F| up to 1e154 N can be summed)")]
+    Overflow,
     /// Occurs when the window holds no samples.
     #[error("evaluation window is empty: filtered and raw need at least 1 sample")]
     EmptyWindow,
@@ -167,8 +170,12 @@ pub fn force_statistics_ddof(
         (s + d, s2 + d * d)
     });
     let mean = m0 + sum_d / n;
+    let var = (sum_d2 - sum_d * sum_d / n) / (n - ddof as f64);
+    if !var.is_finite() {
+        return Err(StatsError::Overflow);
+    }
     // Rounding can leave a tiny negative value for a constant signal.
-    let var = ((sum_d2 - sum_d * sum_d / n) / (n - ddof as f64)).max(0.0);
+    let var = var.max(0.0);
     let std = var.sqrt();
     let max = filtered.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let min = filtered.iter().copied().fold(f64::INFINITY, f64::min);
@@ -198,6 +205,14 @@ mod tests {
         (0..per_period * periods)
             .map(|k| offset + amplitude * (2.0 * PI * k as f64 / per_period as f64).sin())
             .collect()
+    }
+
+    /// Finite values whose squares overflow give an error, not σ = 0 (the clamp of a tiny
+    /// negative variance must not turn a NaN into zero).
+    #[test]
+    fn an_overflowing_variance_is_an_error() {
+        let x = [0.0, 1e200, 0.0, -1e200];
+        assert_eq!(force_statistics(&x, &x), Err(StatsError::Overflow));
     }
 
     #[test]

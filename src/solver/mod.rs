@@ -44,3 +44,10 @@ pub enum SolveError {
         what: String,
     },
 }
+
+impl SolveError {
+    /// Whether the error is the input's (a setting out of range), not the computation's.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, SolveError::InvalidSetting { .. })
+    }
+}

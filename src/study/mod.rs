@@ -81,6 +81,17 @@ pub enum StudyError {
     /// Occurs when the Sobol analysis fails.
     #[error(transparent)]
     Sobol(#[from] sensitivity::SobolError),
+    /// Occurs when the Sobol analysis of one output at one speed fails (e.g. an output that is
+    /// the same in every run, such as a contact loss of 0 %, has no indices).
+    #[error("Sobol indices of {quantity} at {speed_kmh} km/h: {source}; leave {quantity} out of the outputs (the runs are kept: rerun with --resume)")]
+    Analysis {
+        /// The output's column name.
+        quantity: String,
+        /// The speed [km/h].
+        speed_kmh: f64,
+        /// The analysis's error.
+        source: sensitivity::SobolError,
+    },
     /// Occurs on an I/O failure.
     #[error("{path}: {source}")]
     Io {
@@ -132,6 +143,7 @@ impl StudyError {
             | StudyError::Journal { .. }
             | StudyError::Merge(_)
             | StudyError::Sobol(_)
+            | StudyError::Analysis { .. }
             | StudyError::Quantity(_)
             | StudyError::Case(_)
             | StudyError::OutputDirectory { .. } => true,

@@ -355,7 +355,13 @@ pub fn sensitivity_results(
             .iter()
             .zip(&spec.speeds_kmh)
         {
-            let indices = sensitivity::analyze(design, outputs, &options)?;
+            let indices = sensitivity::analyze(design, outputs, &options).map_err(|source| {
+                StudyError::Analysis {
+                    quantity: quantity.column().to_string(),
+                    speed_kmh: speed,
+                    source,
+                }
+            })?;
             let mut convergence = Vec::new();
             let mut n = design.base_samples;
             let mut sizes = Vec::new();

@@ -106,6 +106,14 @@ pub enum Merged {
 /// unless `force`, which moves it aside. The analysis settings of a Sobol study are those kept
 /// beside the first input journal (see [`Analysis`]), else the defaults.
 pub fn merge(inputs: &[PathBuf], dir: &Path, force: bool) -> Result<(Merged, usize), StudyError> {
+    // Inputs that are not there are the user's mistake: refused before the lock creates
+    // anything in `dir`.
+    if let Some(missing) = inputs.iter().find(|i| !i.exists()) {
+        return Err(StudyError::Merge(format!(
+            "{}: no such shard folder or journal",
+            missing.display()
+        )));
+    }
     // One writer of `dir` from the check below to the written journal.
     let _lock = batch::lock(dir, None)?;
     let journal = batch::journal_path(dir, None);

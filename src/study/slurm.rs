@@ -8,10 +8,11 @@
 //! * in the shell part, each word is POSIX single-quoted unless it consists only of characters
 //!   that are literal in every shell (`[A-Za-z0-9_-./=:,+@%]`); a `'` inside is written `'\''`.
 //!   Nothing is ever expanded: `$(…)`, backticks, `;`, spaces and globs stay plain text;
-//! * in `#SBATCH` lines, which sbatch reads with its own rules (a `"` toggles quoting, `\`
-//!   escapes the next character, an unescaped `#` starts a comment, whitespace separates
-//!   arguments), each of `\ " #`, space and tab is escaped with a backslash, and a `%` in a
-//!   path given to `--output` is doubled (Slurm's file-name patterns);
+//! * in `#SBATCH` lines, which sbatch reads with its own rules (a `"` or a `'` opens a quoted
+//!   section closed by the same character, `\` escapes the next character, an unescaped `#`
+//!   starts a comment, whitespace separates arguments; `_get_argument` in Slurm's
+//!   `src/sbatch/opt.c`), each of `\ " ' #`, space and tab is escaped with a backslash, and a
+//!   `%` in a path given to `--output` is doubled (Slurm's file-name patterns);
 //! * comments quote the values they show, shell-style.
 
 use super::StudyError;
@@ -87,7 +88,7 @@ pub fn shell_quote_path(path: &Path) -> String {
 fn sbatch_escape(value: &str) -> String {
     let mut out = String::with_capacity(value.len());
     for c in value.chars() {
-        if matches!(c, '\\' | '"' | '#' | ' ' | '\t') {
+        if matches!(c, '\\' | '"' | '\'' | '#' | ' ' | '\t') {
             out.push('\\');
         }
         out.push(c);
@@ -487,6 +488,9 @@ mod tests {
     fn sbatch_lines_escape_what_sbatch_would_interpret() {
         assert_eq!(sbatch_escape("my job #1 \"x\""), r#"my\ job\ \#1\ \"x\""#);
         assert_eq!(sbatch_escape("plain"), "plain");
+        // sbatch's parser (src/sbatch/opt.c, _get_argument) opens a quoted section at `'`
+        // as at `"`: an unmatched one is fatal, a pair is dropped.
+        assert_eq!(sbatch_escape("o'dir"), r"o\'dir");
     }
 
     #[test]
