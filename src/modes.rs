@@ -80,8 +80,9 @@ impl ModesResult {
     }
 }
 
-/// The most unknowns of a rail whose modes [`analyse`] computes (about 20 s and 0.5 GB on 2
-/// cores; the reference rail has 602).
+/// The most unknowns of a rail, axial ones included, whose modes [`analyse`] computes: 99
+/// spans of the reference line (2972 unknowns; the reference rail has 902) took 14 s and
+/// 0.36 GB here, and the cost grows as the cube.
 pub const MAX_MODAL_UNKNOWNS: usize = 3000;
 
 /// The modal view of `case` at its speeds, with `harmonics` harmonics of v/L.
