@@ -3,7 +3,7 @@
 
 mod util;
 
-use util::{rocs, scratch};
+use util::{ok, rocs, scratch};
 
 /// A short line so that the runs take milliseconds.
 const SHORT: [&str; 6] = [
@@ -65,12 +65,7 @@ fn simulate_removes_its_stale_files_but_no_others() {
     let run = |speeds: &str| {
         let mut args = vec!["simulate", "--speed", speeds, "--no-plots", "--out", "res"];
         args.extend(SHORT);
-        let out = rocs(&args, &dir);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ok(rocs(&args, &dir));
     };
     run("90,150");
     let mine = [

@@ -212,8 +212,7 @@ pub fn write(dir: &Path, result: &SobolResult) -> Result<(), OutputError> {
     // speed label is the last part.
     let figure = |n: &str| {
         n.rsplit_once('_').is_some_and(|(head, last)| {
-            head.starts_with("sobol_")
-                && super::is_speed_file(&format!("_{last}"), "_", &[".svg", ".png"])
+            head.starts_with("sobol_") && super::is_speed_file(last, "", &[".svg", ".png"])
         })
     };
     let owned =
