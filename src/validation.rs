@@ -665,7 +665,39 @@ impl MeasuredTable {
             if matches!(stat, Statistic::ContactLoss) && !(0.0..=100.0).contains(&v) {
                 return Err(bad("contact loss is a percentage in 0..=100"));
             }
+            let is_force = !matches!(stat, Statistic::ContactLoss | Statistic::SupportUplift);
+            if is_force && v.abs() > MAX_RECORD_FORCE_N {
+                return Err(bad(&format!(
+                    "not a contact force: |F| must be at most {MAX_RECORD_FORCE_N:e} N (a unit mistake?)"
+                )));
+            }
             out.values.insert(stat, v);
+        }
+        // Statistics of one record are ordered; a table that breaks the order has swapped
+        // or mistyped entries, and a comparison with it would mislead.
+        let ordered = [
+            (Statistic::Min, Statistic::Max),
+            (Statistic::StatMin, Statistic::StatMax),
+            (Statistic::Min, Statistic::Mean),
+            (Statistic::Mean, Statistic::Max),
+            (Statistic::StatMin, Statistic::Mean),
+            (Statistic::Mean, Statistic::StatMax),
+        ];
+        for (low, high) in ordered {
+            if let (Some(&lo), Some(&hi)) = (out.values.get(&low), out.values.get(&high)) {
+                if lo > hi {
+                    return Err(ValidationError::BadEntry {
+                        source_name: source_name.to_string(),
+                        key: high.key().to_string(),
+                        value: hi.to_string(),
+                        message: format!(
+                            "is below {} = {lo}: the statistics of one record have min ≤ mean ≤ max \
+and Fm − 3σ ≤ Fm ≤ Fm + 3σ (swapped entries?)",
+                            low.key()
+                        ),
+                    });
+                }
+            }
         }
         if out.values.is_empty() {
             return Err(ValidationError::NothingToCompare {
@@ -1508,6 +1540,24 @@ mod tests {
             .unwrap();
         assert_eq!(t.speed_kmh, Some(120.0));
         assert_eq!(t.values[&Statistic::Std], 15.5);
+        for (text, key) in [
+            ("max_N = 120\nmin_N = 150", "max_N"),
+            ("stat_max_N = 100\nstat_min_N = 130", "stat_max_N"),
+            ("mean_N = 110\nmax_N = 105", "max_N"),
+            ("mean_N = 110\nmin_N = 115", "mean_N"),
+            ("mean_N = 110\nstat_min_N = 111", "mean_N"),
+        ] {
+            match MeasuredTable::from_toml(text, "m.toml") {
+                Err(ValidationError::BadEntry { key: k, message, .. }) => {
+                    assert_eq!(k, key, "{text}");
+                    assert!(message.contains("swapped"), "{message}");
+                }
+                other => panic!("{text}: expected a bad entry, got {other:?}"),
+            }
+        }
+        assert!(MeasuredTable::from_toml("mean_N = 110\nmax_N = 110\nmin_N = 110", "m.toml").is_ok());
+        let err = MeasuredTable::from_toml("mean_N = 2e6", "m.toml").unwrap_err();
+        assert!(err.to_string().contains("not a contact force"), "{err}");
         let err = MeasuredTable::from_toml("mean = 110", "m.toml").unwrap_err();
         assert!(err.to_string().contains("speed_kmh, mean_N"), "{err}");
         assert!(MeasuredTable::from_toml("speed_kmh = 120", "m.toml").is_err());

@@ -54,11 +54,44 @@ pub enum CaseError {
 }
 
 impl CaseError {
-    pub(crate) fn range(field: impl Into<String>, value: impl ToString, allowed: &str) -> Self {
+    pub(crate) fn range(field: impl Into<String>, value: impl Shown, allowed: &str) -> Self {
         CaseError::OutOfRange {
             field: field.into(),
-            value: value.to_string(),
+            value: value.shown(),
             allowed: allowed.to_string(),
         }
     }
 }
+
+/// A number as a message shows it: the shortest form that reads back to it, in exponent form
+/// outside `1e-4 ≤ |x| < 1e9`, where `{}` would write every digit (301 of them for 1e300).
+pub fn number(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A value as an error message shows it (numbers through [`number`]).
+pub(crate) trait Shown {
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        number(*self)
+    }
+}
+
+macro_rules! shown_as_written {
+    ($($t:ty),*) => {$(
+        impl Shown for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        }
+    )*};
+}
+shown_as_written!(i64, u64, usize, u32, &str, String);
+

@@ -10,7 +10,7 @@ mod error;
 mod file;
 mod real_line;
 
-pub use error::CaseError;
+pub use error::{number, CaseError};
 
 use file::{BeamFile, CaseFile, SupportModelFile};
 use serde::Deserialize;
@@ -29,6 +29,16 @@ const OPTIONAL_KEYS: &[&str] = &[
 
 /// Largest number of time steps of one run: the histories of a run take 40 bytes a step.
 const MAX_TIME_STEPS: f64 = 2.5e7;
+
+/// Highest train speed a case may ask for \[km/h\]: twice the 250 km/h up to which the default
+/// discretisation is shown converged (docs/model.md, "Discretisation"), and far beyond the
+/// speeds rigid conductor rails are built for. Above it a run is a few spans long in time and
+/// says nothing the model was made for.
+pub const MAX_SPEED_KMH: f64 = 500.0;
+
+/// Highest filter cut-off \[Hz\]: 25 × EN 50317's 20 Hz band. The lumped pantograph and the
+/// beam rail are models of the low band, and the automatic step `1/(100 f_c)` is 20 µs there.
+pub const MAX_FILTER_CUTOFF: f64 = 500.0;
 
 /// Standard gravity [m/s²].
 pub const GRAVITY: f64 = 9.81;
@@ -623,7 +633,7 @@ fn set_in_value(
             a.get_mut(*i).ok_or_else(|| {
                 CaseError::range(
                     path,
-                    i,
+                    *i,
                     &format!("index must be below the array's length {len}"),
                 )
             })?
@@ -808,7 +818,7 @@ impl CaseTree {
                 if *i >= array.len() {
                     return Err(CaseError::range(
                         path,
-                        &value,
+                        value.to_string(),
                         &format!(
                             "no such element: index {i} must be below the array's length {}",
                             array.len()
@@ -1010,6 +1020,9 @@ fn each(
 }
 
 fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
+    // First, so that a value absurdly far from its scale is named itself, not through a
+    // quantity it derives (a span of 1e300 m as a run of too many time steps).
+    check_magnitudes(&tree)?;
     let line = real_line::line(&f.line)?;
     let length = line.length();
     let mut rail = Rail {
@@ -1071,6 +1084,16 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
 
     let e = &f.evaluation;
     let filter_cutoff = positive("evaluation.filter_cutoff", e.filter_cutoff)?;
+    if filter_cutoff > MAX_FILTER_CUTOFF {
+        return Err(CaseError::range(
+            "evaluation.filter_cutoff",
+            filter_cutoff,
+            &format!(
+                "must be at most {MAX_FILTER_CUTOFF} Hz: the pantograph and rail models are \
+models of the low band (EN 50317's statistics use 20 Hz)"
+            ),
+        ));
+    }
     let filter_order = within("evaluation.filter_order", e.filter_order, 1, 8)?;
     // The window in metres, when given, replaces the spans (which then name the spans it
     // touches).
@@ -1178,6 +1201,16 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
     }
     let speeds_kmh = each("simulation.speeds_kmh", &s.speeds_kmh, positive)?;
     for (i, &v) in speeds_kmh.iter().enumerate() {
+        if v > MAX_SPEED_KMH {
+            return Err(CaseError::range(
+                format!("simulation.speeds_kmh[{i}]"),
+                v,
+                &format!(
+                    "must be at most {MAX_SPEED_KMH} km/h (the default discretisation is shown \
+converged up to 250 km/h; docs/model.md, \"Discretisation\")"
+                ),
+            ));
+        }
         if let Some(j) = speeds_kmh[..i].iter().position(|&w| w == v) {
             return Err(CaseError::range(
                 format!("simulation.speeds_kmh[{i}]"),
@@ -1190,24 +1223,36 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
     }
     let window = to_m - from_m;
     for (i, &v) in speeds_kmh.iter().enumerate() {
-        let time_step = time_step.at(v, element_length, filter_cutoff);
-        let steps = line.length() / (v / 3.6 * time_step);
+        let step = time_step.at(v, element_length, filter_cutoff);
+        let steps = line.length() / (v / 3.6 * step);
         if steps > MAX_TIME_STEPS {
-            return Err(CaseError::range(
-                format!("simulation.speeds_kmh[{i}]"),
-                v,
-                &format!(
-                    "too slow for the time step {time_step} s: the run would take {steps:.0} steps (at most {MAX_TIME_STEPS:.0}, about 1 GB of histories)"
+            let limit = format!(
+                "the run would take {} steps (at most {MAX_TIME_STEPS:e}, about 1 GB of histories)",
+                number(steps.round())
+            );
+            // A step the user fixed is what to change; the automatic one follows the speed.
+            return Err(match time_step {
+                TimeStep::Fixed(_) => CaseError::range(
+                    TIME_STEP_KEY,
+                    step,
+                    &format!("too small for {} km/h: {limit}", number(v)),
                 ),
-            ));
+                TimeStep::Auto => CaseError::range(
+                    format!("simulation.speeds_kmh[{i}]"),
+                    v,
+                    &format!("too slow for the time step {} s: {limit}", number(step)),
+                ),
+            });
         }
+        let time_step = step;
         let samples = window / (v / 3.6 * time_step);
         if samples < 100.0 {
             return Err(CaseError::range(
                 format!("simulation.speeds_kmh[{i}]"),
                 v,
                 &format!(
-                    "too fast for the time step {time_step} s: the evaluation window would hold {samples:.0} samples (at least 100 needed)"
+                    "too fast for the time step {} s: the evaluation window would hold {samples:.0} samples (at least 100 needed)",
+                    number(time_step)
                 ),
             ));
         }
@@ -1219,7 +1264,6 @@ fn validate(f: CaseFile, tree: CaseTree) -> Result<Case, CaseError> {
         newmark_beta: beta,
         gravity: s.gravity,
     };
-    check_magnitudes(&tree)?;
     check_computable(
         &line,
         &rail,
@@ -1537,11 +1581,21 @@ mod tests {
                 "simulation.speeds_kmh=[90, 120, 90]",
                 "simulation.speeds_kmh[2]",
             ),
-            // Too fast for a fixed step (`auto` shortens the step with the speed).
+            // Too fast for a fixed step (`auto` shortens the step with the speed): 72 samples
+            // in one span.
             (
-                "simulation.time_step=1e-3; simulation.speeds_kmh=[5000]",
+                "simulation.time_step=1e-3; simulation.speeds_kmh=[400]; evaluation.last_span=11",
                 "simulation.speeds_kmh[0]",
             ),
+            // Each absurd value is named itself, not a quantity derived from it (the hostile
+            // input audit of session 11: a cut-off of 1e9 Hz blamed the speed, through the
+            // automatic step, and a speed of 1e9 km/h blamed the cut-off).
+            ("simulation.speeds_kmh=[1e9]", "simulation.speeds_kmh[0]"),
+            ("simulation.speeds_kmh=[501]", "simulation.speeds_kmh[0]"),
+            ("evaluation.filter_cutoff=1e9", "evaluation.filter_cutoff"),
+            ("line.span_length=1e300", "line.span_length"),
+            ("simulation.time_step=1e-300", "simulation.time_step"),
+            ("simulation.speeds_kmh=[1e-9]", "simulation.speeds_kmh[0]"),
         ] {
             let mut t = CaseTree::reference();
             for s in set.split(';') {
@@ -1551,6 +1605,28 @@ mod tests {
                 Err(CaseError::OutOfRange { field: f, .. }) => assert_eq!(f, field, "{set}"),
                 other => panic!("{set}: expected out of range, got {other:?}"),
             }
+        }
+    }
+
+    #[test]
+    fn huge_and_tiny_numbers_are_shown_in_exponent_form() {
+        assert_eq!(number(1e300), "1e300");
+        assert_eq!(number(1.5e-11), "1.5e-11");
+        assert_eq!(number(-2.5e12), "-2.5e12");
+        assert_eq!(number(0.0005), "0.0005");
+        assert_eq!(number(123456789.0), "123456789");
+        assert_eq!(number(0.0), "0");
+        for set in ["line.span_length=1e300", "simulation.time_step=1e-300"] {
+            let mut t = CaseTree::reference();
+            t.set_assignment(set).unwrap();
+            let msg = t.build().unwrap_err().to_string();
+            let longest_digit_run = msg
+                .split(|c: char| !c.is_ascii_digit())
+                .map(str::len)
+                .max()
+                .unwrap_or(0);
+            assert!(longest_digit_run < 20, "{set}: {msg}");
+            assert!(msg.contains(&set[set.find('=').unwrap() + 1..]), "{msg}");
         }
     }
 
