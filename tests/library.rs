@@ -138,6 +138,10 @@ fn merge_refuses_to_replace_an_existing_journal() {
         dirs.push(dir);
     }
     let out = base.join("merged");
+    // One shard of two: refused, and nothing is created (the lock file was, before session 12).
+    let err = shards::merge(&dirs[..1], &out, false).unwrap_err();
+    assert!(err.to_string().contains("missing"), "{err}");
+    assert!(!out.exists(), "an incomplete merge writes nothing");
     let (merged, n) = shards::merge(&dirs, &out, false).unwrap();
     assert_eq!(n, 64);
     assert!(matches!(merged, shards::Merged::Sobol(_)));

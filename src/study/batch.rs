@@ -649,13 +649,37 @@ where
     Ok(done)
 }
 
-/// Joins the journals of a study's shards (files, or directories holding `journal*.jsonl`) into
-/// `dir/journal.jsonl`. Refuses journals of different studies, conflicting records and
-/// incomplete sets, naming what is missing. Returns the specification and all records.
-pub fn merge(
-    inputs: &[PathBuf],
-    dir: &Path,
-) -> Result<(serde_json::Value, Vec<JobRecord>), StudyError> {
+/// The journals of a study's shards joined, checked and not yet written ([`join`]).
+#[derive(Debug)]
+pub struct Joined {
+    header: JournalHeader,
+    /// Every job's record, in job order.
+    pub records: Vec<JobRecord>,
+}
+
+impl Joined {
+    /// The study's specification, as its journals' header holds it.
+    pub fn spec(&self) -> &serde_json::Value {
+        &self.header.spec
+    }
+
+    /// Writes the joined journal as `dir/journal.jsonl` (atomically, under its lock).
+    pub fn write(&self, dir: &Path) -> Result<(), StudyError> {
+        let mut text = serde_json::to_string(&self.header).expect("header serialises");
+        text.push('\n');
+        for r in &self.records {
+            text.push_str(&record_line(r));
+        }
+        let _lock = lock(dir, None)?;
+        let path = journal_path(dir, None);
+        crate::fsio::write_atomic(&path, text.as_bytes()).map_err(io(&path))
+    }
+}
+
+/// Joins the journals of a study's shards (files, or directories holding `journal*.jsonl`),
+/// reading only: refuses journals of different studies, conflicting records and incomplete
+/// sets, naming what is missing, before anything is written ([`Joined::write`] writes).
+pub fn join(inputs: &[PathBuf]) -> Result<Joined, StudyError> {
     let mut files = Vec::new();
     for input in inputs {
         if input.is_dir() {
@@ -733,15 +757,7 @@ pub fn merge(
         shard: None,
         ..first.clone()
     };
-    let mut text = serde_json::to_string(&header).expect("header serialises");
-    text.push('\n');
-    for r in &records {
-        text.push_str(&record_line(r));
-    }
-    let _lock = lock(dir, None)?;
-    let path = journal_path(dir, None);
-    crate::fsio::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
-    Ok((header.spec, records))
+    Ok(Joined { header, records })
 }
 
 #[cfg(test)]

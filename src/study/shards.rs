@@ -106,14 +106,30 @@ pub enum Merged {
 /// unless `force`, which moves it aside. The analysis settings of a Sobol study are those kept
 /// beside the first input journal (see [`Analysis`]), else the defaults.
 pub fn merge(inputs: &[PathBuf], dir: &Path, force: bool) -> Result<(Merged, usize), StudyError> {
-    // Inputs that are not there are the user's mistake: refused before the lock creates
-    // anything in `dir`.
+    // Inputs that are not there are the user's mistake (exit status 2), named before any is
+    // read.
     if let Some(missing) = inputs.iter().find(|i| !i.exists()) {
         return Err(StudyError::Merge(format!(
             "{}: no such shard folder or journal",
             missing.display()
         )));
     }
+    // Every input is read and checked before anything is created in `dir` (an incomplete
+    // shard left a lock file in a new folder).
+    let joined = batch::join(inputs)?;
+    let mut spec: StudySpec = serde_json::from_value(joined.spec().clone())
+        .map_err(|e| StudyError::Merge(format!("journal header holds no valid study: {e}")))?;
+    let mut analysis = None;
+    if let StudySpec::Sensitivity(s) = &mut spec {
+        analysis = inputs.iter().find_map(|i| {
+            let d = if i.is_dir() { i.as_path() } else { i.parent()? };
+            Analysis::read(d)
+        });
+        if let Some(a) = &analysis {
+            a.apply(s);
+        }
+    }
+    let study = Study::new(spec)?;
     // One writer of `dir` from the check below to the written journal.
     let _lock = batch::lock(dir, None)?;
     let journal = batch::journal_path(dir, None);
@@ -129,20 +145,11 @@ pub fn merge(inputs: &[PathBuf], dir: &Path, force: bool) -> Result<(Merged, usi
             });
         }
     }
-    let (spec, records) = batch::merge(inputs, dir)?;
-    let mut spec: StudySpec = serde_json::from_value(spec)
-        .map_err(|e| StudyError::Merge(format!("journal header holds no valid study: {e}")))?;
-    if let StudySpec::Sensitivity(s) = &mut spec {
-        let analysis = inputs.iter().find_map(|i| {
-            let d = if i.is_dir() { i.as_path() } else { i.parent()? };
-            Analysis::read(d)
-        });
-        if let Some(a) = analysis {
-            a.apply(s);
-            a.write(dir)?;
-        }
+    joined.write(dir)?;
+    if let Some(a) = &analysis {
+        a.write(dir)?;
     }
-    let study = Study::new(spec)?;
+    let records = joined.records;
     let merged = match &study.spec {
         StudySpec::Sweep(_) => Merged::Sweep(SweepResult::from_records(&study, &records)),
         StudySpec::Sensitivity(_) => {
