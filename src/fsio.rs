@@ -36,6 +36,9 @@ pub enum OutputFolderError {
     /// A parent of the path exists and is not a folder, so the folder cannot be created.
     #[error("--out {0}: cannot be created, its parent {1} is not a folder")]
     ParentNotAFolder(PathBuf, PathBuf),
+    /// A file the command writes exists as a folder.
+    #[error("{0}: this command writes a file of that name, and a folder is there (move or rename it)")]
+    FolderInTheWay(PathBuf),
 }
 
 /// Checks, before any work and without writing anything, that `dir` can receive a command's
@@ -56,6 +59,16 @@ pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
             parent.to_path_buf(),
         )),
         _ => Ok(()),
+    }
+}
+
+/// [`check_output_folder`] for `dir`, and for each of `files` (the files the command will
+/// write in it) that it does not exist as a folder, which a file cannot replace.
+pub fn check_output_files(dir: &Path, files: &[PathBuf]) -> Result<(), OutputFolderError> {
+    check_output_folder(dir)?;
+    match files.iter().find(|f| f.is_dir()) {
+        Some(f) => Err(OutputFolderError::FolderInTheWay(f.clone())),
+        None => Ok(()),
     }
 }
 
@@ -321,6 +334,14 @@ mod tests {
                 file.join("sub"),
                 file.clone()
             ))
+        );
+        let in_the_way = dir.join("histogram_120.csv");
+        std::fs::create_dir(&in_the_way).unwrap();
+        let files = [file.clone(), in_the_way.clone()];
+        assert_eq!(check_output_files(&dir, &files[..1]), Ok(()));
+        assert_eq!(
+            check_output_files(&dir, &files),
+            Err(OutputFolderError::FolderInTheWay(in_the_way))
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -219,6 +219,16 @@ fn an_output_path_that_is_a_file_is_rejected_before_the_runs() {
         assert!(o.stdout.is_empty(), "{out}: nothing simulated");
     }
     assert_eq!(std::fs::read_to_string(dir.join("afile")).unwrap(), "mine");
+    // A folder where simulate writes a file: refused before the runs too, nothing written.
+    std::fs::create_dir_all(dir.join("out/histogram_120.csv")).unwrap();
+    let o = rocs(&["simulate", "--speed", "120", "--out", "out"], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("histogram_120.csv") && stderr.contains("a folder is there"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_dir(dir.join("out")).unwrap().count(), 1);
 }
 
 /// `rocs modes` refuses a rail too large for its dense eigenproblem before building it,

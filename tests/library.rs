@@ -326,3 +326,33 @@ fn a_study_run_stops_when_its_statistics_are_final_with_the_whole_runs_statistic
     }
     eprintln!("largest relative difference: {worst:e}");
 }
+
+/// `output::simulate::files`, which the check before the runs uses, lists exactly what
+/// `output::simulate::write` writes, with and without the figures.
+#[test]
+fn the_files_of_simulate_are_known_before_the_runs() {
+    use rocs::output::simulate as files;
+    let mut tree = short_tree();
+    tree.set_assignment("simulation.speeds_kmh=[120, 92.5]")
+        .unwrap();
+    let case = tree.build().unwrap();
+    let runs = rocs::simulation::simulate(&case).unwrap();
+    let summary = rocs::simulation::Summary::new(&case, &runs);
+    for plots in [false, true] {
+        let dir = scratch(&format!("simulate_files_{plots}"));
+        files::write(&dir, &case, &summary, &runs, plots).unwrap();
+        let mut written: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        written.sort();
+        let mut listed = files::files(&dir, &case, plots);
+        listed.sort();
+        assert_eq!(written, listed, "plots = {plots}");
+        std::fs::create_dir(dir.join("x")).unwrap();
+        assert!(files::check_destination(&dir, &case, plots).is_ok());
+        std::fs::remove_file(&listed[0]).unwrap();
+        std::fs::create_dir(&listed[0]).unwrap();
+        assert!(files::check_destination(&dir, &case, plots).is_err());
+    }
+}

@@ -80,6 +80,38 @@ pub fn write(
     Ok(written)
 }
 
+/// The files [`write`] writes into `dir` for `case` (`plots`: with the figures), known before
+/// the runs so that [`check_destination`] can refuse a folder in the way of one of them.
+pub fn files(dir: &Path, case: &Case, plots: bool) -> Vec<PathBuf> {
+    let mut files = vec![dir.join("summary.json")];
+    for &v in &case.simulation.speeds_kmh {
+        let label = speed_label(v);
+        for stem in ["contact_force", "spectrum", "histogram"] {
+            files.push(dir.join(format!("{stem}_{label}.csv")));
+        }
+        if plots {
+            for stem in ["spectrum", "histogram"] {
+                files.extend(figure_files(&dir.join(format!("{stem}_{label}"))));
+            }
+        }
+    }
+    if plots {
+        files.extend(figure_files(&dir.join("contact_force")));
+        files.extend(figure_files(&dir.join("statistics")));
+    }
+    files
+}
+
+/// Checks, before the runs and writing nothing, that `dir` can receive [`write`]'s files:
+/// it is or can become a folder, and none of [`files`] is a folder.
+pub fn check_destination(
+    dir: &Path,
+    case: &Case,
+    plots: bool,
+) -> Result<(), crate::fsio::OutputFolderError> {
+    crate::fsio::check_output_files(dir, &files(dir, case, plots))
+}
+
 /// CSV columns of the pantographs after the first: `pantograph<k>_…` (k from 2), the same
 /// quantities as the first pantograph's columns.
 fn trailing_columns(r: &Run) -> (Vec<String>, Vec<&[f64]>) {
