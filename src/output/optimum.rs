@@ -29,7 +29,7 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
         for m in &log.optimisers {
             let (method, header, rows): (&str, &[&str], Vec<Vec<String>>) = match m {
                 MethodLog::NnGa { iterations } => (
-                    "nn-ga",
+                    ITERATION_LOGS[0],
                     &[
                         "iteration",
                         "evaluations",
@@ -72,7 +72,7 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
                         .collect(),
                 ),
                 MethodLog::Ego { iterations } => (
-                    "ego",
+                    ITERATION_LOGS[1],
                     &["iteration", "simulated", "best_so_far"],
                     iterations
                         .iter()
@@ -86,7 +86,7 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
                         .collect(),
                 ),
                 MethodLog::Direct { history } => (
-                    "direct",
+                    ITERATION_LOGS[2],
                     &[
                         "generation",
                         "evaluations",
@@ -189,20 +189,43 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
     write_json(&dir.join("optimum.json"), result)?;
     written.extend(write_figures(dir, result)?);
     let owned = |n: &str| {
-        (n.starts_with("iterations_") && n.ends_with(".csv"))
+        is_iterations_file(n)
             || n == "comparison.csv"
             || [
-                "cross_speed.",
-                "optimised_histories.",
-                "optimum_std.",
-                "convergence.",
-                "parity.",
+                "cross_speed",
+                "optimised_histories",
+                "optimum_std",
+                "convergence",
+                "parity",
             ]
             .iter()
-            .any(|p| n.starts_with(p) && (n.ends_with(".svg") || n.ends_with(".png")))
+            .any(|stem| n.strip_prefix(stem).is_some_and(|e| e == ".svg" || e == ".png"))
     };
     remove_stale(dir, owned, &written)?;
     Ok(())
+}
+
+/// The `<method>` of the iteration logs [`write`] writes, one per kind of [`MethodLog`].
+const ITERATION_LOGS: [&str; 3] = ["nn-ga", "ego", "direct"];
+
+/// Whether `name` is `iterations_<target>_<method>.csv` as [`write`] names it: the target's
+/// speed labels joined by `+`, a method's name. A user's `iterations_notes.csv` is not.
+fn is_iterations_file(name: &str) -> bool {
+    let Some(rest) = name
+        .strip_prefix("iterations_")
+        .and_then(|r| r.strip_suffix(".csv"))
+    else {
+        return false;
+    };
+    ITERATION_LOGS.iter().any(|m| {
+        rest.strip_suffix(m)
+            .and_then(|r| r.strip_suffix('_'))
+            .is_some_and(|target| {
+                target
+                    .split('+')
+                    .all(|label| super::is_speed_file(label, "", &[""]))
+            })
+    })
 }
 
 /// The printed table: per target and design, the simulations, the target's objective and its
@@ -504,4 +527,30 @@ fn write_figures(dir: &Path, result: &OptimisationResult) -> Result<Vec<PathBuf>
         }
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iteration_logs_are_told_from_names_that_only_start_the_same_way() {
+        for name in [
+            "iterations_120_nn-ga.csv",
+            "iterations_92.5_ego.csv",
+            "iterations_90+120+150_direct.csv",
+        ] {
+            assert!(is_iterations_file(name), "{name}");
+        }
+        for name in [
+            "iterations_notes.csv",
+            "iterations_120_nn-ga_old.csv",
+            "iterations_120_nn-ga.csv.bak",
+            "iterations_fast_ego.csv",
+            "iterations_120+_ego.csv",
+            "iterations__ego.csv",
+        ] {
+            assert!(!is_iterations_file(name), "{name}");
+        }
+    }
 }
