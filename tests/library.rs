@@ -116,6 +116,28 @@ fn analysis_only_options_may_change_on_resume() {
     assert_eq!(a.results[0].indices.s1, b.results[0].indices.s1);
     assert_ne!(a.results[0].indices.s1_conf, b.results[0].indices.s1_conf);
     assert_eq!(b.results.len(), 2);
+    // The contact never leaves the rail here: the contact loss is 0 % in every run, has no
+    // indices, and is reported as such while σ is analysed (it stopped the whole analysis
+    // before session 12).
+    let mut with_loss = sobol_spec(&tree);
+    with_loss.outputs = vec![Quantity::ContactLoss, Quantity::Std];
+    let c = sobol_study::run(with_loss, &options(&dir, true), &NoProgress)
+        .unwrap()
+        .result
+        .unwrap();
+    assert_eq!(c.results.len(), 1);
+    assert_eq!(c.results[0].output, Quantity::Std);
+    assert_eq!(c.results[0].indices.s1, a.results[0].indices.s1);
+    assert_eq!(c.constant_outputs.len(), 1);
+    let constant = &c.constant_outputs[0];
+    assert_eq!(
+        (constant.output, constant.speed_kmh, constant.value),
+        (Quantity::ContactLoss, 120.0, 0.0)
+    );
+    assert!(rocs::output::sobol::report(&c).contains("contact loss [%] at 120 km/h: 0 in every run"));
+    rocs::output::sobol::write(&dir, &c).unwrap();
+    let json = std::fs::read_to_string(dir.join("indices.json")).unwrap();
+    assert!(json.contains("constant_outputs"), "{json}");
 }
 
 #[test]

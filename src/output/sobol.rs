@@ -5,7 +5,7 @@
 use super::plot::{self, BarFigure, BarGroup};
 use super::table::Table;
 use super::OutputError;
-use super::{remove_stale, speed_label, write_csv_rows, write_json, write_records_csv};
+use super::{readable, remove_stale, speed_label, write_csv_rows, write_json, write_records_csv};
 use crate::study::plan::SensitivityResult;
 use crate::study::sobol_study::SobolResult;
 use serde::Serialize;
@@ -263,6 +263,15 @@ pub fn report(result: &SobolResult) -> String {
         for w in r.warnings.iter().chain(&s1_above_st(r, &names)) {
             out.push_str(&format!("  note: {w}\n"));
         }
+    }
+    for c in &result.constant_outputs {
+        out.push_str(&format!(
+            "\n{} at {} km/h: {} in every run, so it has no Sobol indices (no parameter \
+changes it over this space; indices.json lists it under constant_outputs)\n",
+            c.output.label(),
+            speed_label(c.speed_kmh),
+            readable(c.value),
+        ));
     }
     out
 }

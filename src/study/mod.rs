@@ -81,8 +81,9 @@ pub enum StudyError {
     /// Occurs when the Sobol analysis fails.
     #[error(transparent)]
     Sobol(#[from] sensitivity::SobolError),
-    /// Occurs when the Sobol analysis of one output at one speed fails (e.g. an output that is
-    /// the same in every run, such as a contact loss of 0 %, has no indices).
+    /// Occurs when the Sobol analysis of one output at one speed fails (outputs so large that
+    /// their variance overflows). An output that is the same in every run is not an error: it
+    /// is listed in [`sobol_study::SobolResult::constant_outputs`].
     #[error("Sobol indices of {quantity} at {speed_kmh} km/h: {source}; leave {quantity} out of the outputs (the runs are kept: rerun with --resume)")]
     Analysis {
         /// The output's column name.

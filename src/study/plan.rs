@@ -310,6 +310,27 @@ pub struct SensitivityResult {
     pub warnings: Vec<String>,
 }
 
+/// An output of a Sobol study that took one value in every run at one speed (a contact loss of
+/// 0 %): its variance is zero and it has no indices, so it is reported instead of analysed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConstantOutput {
+    /// Speed [km/h].
+    pub speed_kmh: f64,
+    /// The quantity.
+    pub output: Quantity,
+    /// Its value in every run, in the quantity's unit.
+    pub value: f64,
+}
+
+/// The Sobol analysis of a study: the indices, and the outputs that had none.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SensitivityAnalysis {
+    /// One result per quantity and speed that varies, quantity by quantity.
+    pub results: Vec<SensitivityResult>,
+    /// The quantities and speeds whose output was the same in every run.
+    pub constant: Vec<ConstantOutput>,
+}
+
 /// The outputs of a Sobol study per speed and quantity, in design order.
 pub fn outputs_by_speed(
     study: &Study,
@@ -337,9 +358,9 @@ pub fn outputs_by_speed(
 pub fn sensitivity_results(
     study: &Study,
     records: &[JobRecord],
-) -> Result<Vec<SensitivityResult>, StudyError> {
+) -> Result<SensitivityAnalysis, StudyError> {
     let (StudySpec::Sensitivity(spec), Some(design)) = (&study.spec, study.design()) else {
-        return Ok(Vec::new());
+        return Ok(SensitivityAnalysis::default());
     };
     let options = AnalyzeOptions {
         second_order: spec.second_order,
@@ -349,19 +370,30 @@ pub fn sensitivity_results(
     };
     let names = spec.space.names();
     let rows = design.rows_per_base_sample();
-    let mut results = Vec::new();
+    let mut analysis = SensitivityAnalysis::default();
     for &quantity in &spec.outputs {
         for (outputs, &speed) in outputs_by_speed(study, records, quantity)?
             .iter()
             .zip(&spec.speeds_kmh)
         {
-            let indices = sensitivity::analyze(design, outputs, &options).map_err(|source| {
-                StudyError::Analysis {
-                    quantity: quantity.column().to_string(),
-                    speed_kmh: speed,
-                    source,
+            let indices = match sensitivity::analyze(design, outputs, &options) {
+                Ok(indices) => indices,
+                Err(sensitivity::SobolError::ZeroVariance { value, .. }) => {
+                    analysis.constant.push(ConstantOutput {
+                        speed_kmh: speed,
+                        output: quantity,
+                        value,
+                    });
+                    continue;
                 }
-            })?;
+                Err(source) => {
+                    return Err(StudyError::Analysis {
+                        quantity: quantity.column().to_string(),
+                        speed_kmh: speed,
+                        source,
+                    })
+                }
+            };
             let mut convergence = Vec::new();
             let mut n = design.base_samples;
             let mut sizes = Vec::new();
@@ -376,13 +408,16 @@ pub fn sensitivity_results(
                     warnings: Vec::new(),
                     ..design.clone()
                 };
-                convergence.push((
-                    n,
-                    sensitivity::analyze(&partial, &outputs[..n * rows], &options)?,
-                ));
+                // The first rows of an output that varies may all be equal (a rare contact
+                // loss): that size has no indices and is left out of the convergence.
+                match sensitivity::analyze(&partial, &outputs[..n * rows], &options) {
+                    Ok(indices) => convergence.push((n, indices)),
+                    Err(sensitivity::SobolError::ZeroVariance { .. }) => {}
+                    Err(e) => return Err(e.into()),
+                }
             }
             let warnings = sensitivity::diagnostics(&indices, &names, design.base_samples);
-            results.push(SensitivityResult {
+            analysis.results.push(SensitivityResult {
                 speed_kmh: speed,
                 output: quantity,
                 indices,
@@ -391,5 +426,5 @@ pub fn sensitivity_results(
             });
         }
     }
-    Ok(results)
+    Ok(analysis)
 }

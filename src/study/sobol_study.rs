@@ -3,7 +3,7 @@
 
 use super::batch::JobRecord;
 pub use super::plan::SensitivitySpec;
-use super::plan::{self, SensitivityResult, Study, StudySpec};
+use super::plan::{self, ConstantOutput, SensitivityResult, Study, StudySpec};
 use super::runner::{execute, Outcome, Progress, RunOptions};
 use super::space::Parameter;
 use super::StudyError;
@@ -23,6 +23,9 @@ pub struct SobolResult {
     pub runs_per_speed: usize,
     /// Indices per quantity and speed.
     pub results: Vec<SensitivityResult>,
+    /// The quantities and speeds without indices: their output was the same in every run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constant_outputs: Vec<ConstantOutput>,
     /// The design and outputs (for `sample.csv` and `outputs_<speed>.csv`); not in the JSON.
     #[serde(skip)]
     pub sample: SobolSample,
@@ -106,6 +109,7 @@ impl SobolResult {
             .iter()
             .map(|&q| plan::outputs_by_speed(study, records, q))
             .collect::<Result<Vec<_>, _>>()?;
+        let analysis = plan::sensitivity_results(study, records)?;
         let values_by_speed = (0..spec.speeds_kmh.len())
             .map(|i| by_quantity.iter().map(|o| o[i].clone()).collect())
             .collect();
@@ -114,7 +118,8 @@ impl SobolResult {
             parameters: spec.space.parameters.clone(),
             base_samples: design.base_samples,
             runs_per_speed: design.points.len(),
-            results: plan::sensitivity_results(study, records)?,
+            results: analysis.results,
+            constant_outputs: analysis.constant,
             sample: SobolSample {
                 unit: (0..study.n_samples())
                     .map(|s| study.unit(s).to_vec())
