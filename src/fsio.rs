@@ -37,7 +37,9 @@ pub enum OutputFolderError {
     #[error("--out {0}: cannot be created, its parent {1} is not a folder")]
     ParentNotAFolder(PathBuf, PathBuf),
     /// A file the command writes exists as a folder.
-    #[error("{0}: this command writes a file of that name, and a folder is there (move or rename it)")]
+    #[error(
+        "{0}: this command writes a file of that name, and a folder is there (move or rename it)"
+    )]
     FolderInTheWay(PathBuf),
 }
 

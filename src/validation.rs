@@ -1548,14 +1548,18 @@ mod tests {
             ("mean_N = 110\nstat_min_N = 111", "mean_N"),
         ] {
             match MeasuredTable::from_toml(text, "m.toml") {
-                Err(ValidationError::BadEntry { key: k, message, .. }) => {
+                Err(ValidationError::BadEntry {
+                    key: k, message, ..
+                }) => {
                     assert_eq!(k, key, "{text}");
                     assert!(message.contains("swapped"), "{message}");
                 }
                 other => panic!("{text}: expected a bad entry, got {other:?}"),
             }
         }
-        assert!(MeasuredTable::from_toml("mean_N = 110\nmax_N = 110\nmin_N = 110", "m.toml").is_ok());
+        assert!(
+            MeasuredTable::from_toml("mean_N = 110\nmax_N = 110\nmin_N = 110", "m.toml").is_ok()
+        );
         let err = MeasuredTable::from_toml("mean_N = 2e6", "m.toml").unwrap_err();
         assert!(err.to_string().contains("not a contact force"), "{err}");
         let err = MeasuredTable::from_toml("mean = 110", "m.toml").unwrap_err();

@@ -134,7 +134,9 @@ fn analysis_only_options_may_change_on_resume() {
         (constant.output, constant.speed_kmh, constant.value),
         (Quantity::ContactLoss, 120.0, 0.0)
     );
-    assert!(rocs::output::sobol::report(&c).contains("contact loss [%] at 120 km/h: 0 in every run"));
+    assert!(
+        rocs::output::sobol::report(&c).contains("contact loss [%] at 120 km/h: 0 in every run")
+    );
     rocs::output::sobol::write(&dir, &c).unwrap();
     let json = std::fs::read_to_string(dir.join("indices.json")).unwrap();
     assert!(json.contains("constant_outputs"), "{json}");

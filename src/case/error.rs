@@ -65,6 +65,8 @@ impl CaseError {
 
 /// A number as a message shows it: the shortest form that reads back to it, in exponent form
 /// outside `1e-4 ≤ |x| < 1e9`, where `{}` would write every digit (301 of them for 1e300).
+/// Exact, unlike `output::readable` (5 significant digits, for tables): an error shows the
+/// value the user gave as given; and the case layer is below the output layer.
 pub fn number(x: f64) -> String {
     if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) {
         format!("{x}")
@@ -94,4 +96,3 @@ macro_rules! shown_as_written {
     )*};
 }
 shown_as_written!(i64, u64, usize, u32, &str, String);
-

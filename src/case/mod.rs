@@ -32,8 +32,8 @@ const MAX_TIME_STEPS: f64 = 2.5e7;
 
 /// Highest train speed a case may ask for \[km/h\]: twice the 250 km/h up to which the default
 /// discretisation is shown converged (docs/model.md, "Discretisation"), and far beyond the
-/// speeds rigid conductor rails are built for. Above it a run is a few spans long in time and
-/// says nothing the model was made for.
+/// speeds rigid conductor rails are built for: above it the model (no aerodynamic uplift, a
+/// pantograph of three lumped masses) is outside what it was made and checked for.
 pub const MAX_SPEED_KMH: f64 = 500.0;
 
 /// Highest filter cut-off \[Hz\]: 25 × EN 50317's 20 Hz band. The lumped pantograph and the

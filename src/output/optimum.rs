@@ -199,7 +199,10 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
                 "parity",
             ]
             .iter()
-            .any(|stem| n.strip_prefix(stem).is_some_and(|e| e == ".svg" || e == ".png"))
+            .any(|stem| {
+                n.strip_prefix(stem)
+                    .is_some_and(|e| e == ".svg" || e == ".png")
+            })
     };
     remove_stale(dir, owned, &written)?;
     Ok(())
