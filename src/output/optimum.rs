@@ -208,10 +208,10 @@ pub fn write(dir: &Path, result: &OptimisationResult) -> Result<(), OutputError>
     Ok(())
 }
 
-/// The `<method>` of the iteration logs [`write`] writes, one per kind of [`MethodLog`].
+/// The `<method>` of the iteration logs [`write()`] writes, one per kind of [`MethodLog`].
 const ITERATION_LOGS: [&str; 3] = ["nn-ga", "ego", "direct"];
 
-/// Whether `name` is `iterations_<target>_<method>.csv` as [`write`] names it: the target's
+/// Whether `name` is `iterations_<target>_<method>.csv` as [`write()`] names it: the target's
 /// speed labels joined by `+`, a method's name. A user's `iterations_notes.csv` is not.
 fn is_iterations_file(name: &str) -> bool {
     let Some(rest) = name

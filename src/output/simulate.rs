@@ -80,7 +80,7 @@ pub fn write(
     Ok(written)
 }
 
-/// The files [`write`] writes into `dir` for `case` (`plots`: with the figures), known before
+/// The files [`write()`] writes into `dir` for `case` (`plots`: with the figures), known before
 /// the runs so that [`check_destination`] can refuse a folder in the way of one of them.
 pub fn files(dir: &Path, case: &Case, plots: bool) -> Vec<PathBuf> {
     let mut files = vec![dir.join("summary.json")];
@@ -102,7 +102,7 @@ pub fn files(dir: &Path, case: &Case, plots: bool) -> Vec<PathBuf> {
     files
 }
 
-/// Checks, before the runs and writing nothing, that `dir` can receive [`write`]'s files:
+/// Checks, before the runs and writing nothing, that `dir` can receive [`write()`]'s files:
 /// it is or can become a folder, and none of [`files`] is a folder.
 pub fn check_destination(
     dir: &Path,

@@ -27,7 +27,7 @@
 //! damage stops the study with a message, and the file is never overwritten.
 //!
 //! **One writer.** A study folder's journal is written by one process at a time: [`run`] and
-//! [`merge`] hold an exclusive advisory lock ([`lock`], the `fs4` crate: `flock` on Unix,
+//! [`Joined::write`] hold an exclusive advisory lock ([`lock`], the `fs4` crate: `flock` on Unix,
 //! `LockFileEx` on Windows) on `<journal>.lock` next to the journal, and a second rocs process
 //! is refused at once. The lock dies with its process (even kill -9), so the lock file left
 //! behind means nothing by itself and may be deleted when no rocs runs.
