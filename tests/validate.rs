@@ -287,6 +287,15 @@ fn check_validation(
     ] {
         assert!(dir.join(&out_dir).join(f).is_file(), "{f}");
     }
+    // What the check before the run expects to write is exactly what was written.
+    let mut written: Vec<_> = std::fs::read_dir(dir.join(&out_dir))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    written.sort();
+    let mut listed = rocs::output::validation::files(&dir.join(&out_dir), true, true);
+    listed.sort();
+    assert_eq!(written, listed);
     v
 }
 
@@ -434,6 +443,14 @@ fn statistics_table_is_compared_with_uplift_and_criteria() {
         "{stdout}"
     );
     let v = json(&dir.join("o/validation.json"));
+    let mut written: Vec<_> = std::fs::read_dir(dir.join("o"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    written.sort();
+    let mut listed = rocs::output::validation::files(&dir.join("o"), false, true);
+    listed.sort();
+    assert_eq!(written, listed);
     assert_eq!(v["comparisons"].as_array().unwrap().len(), 3);
     assert_eq!(row(&v, "mean_N")["pass"], true);
     assert_eq!(row(&v, "std_N")["pass"], false);
@@ -577,6 +594,27 @@ fn bad_inputs_exit_2_and_write_nothing() {
         assert!(!err.contains("panicked"), "{err}");
         assert!(!dir.join(&out_dir).exists(), "{args:?} wrote {out_dir}");
     }
+    // A folder where validate writes a file: refused before the run, nothing written.
+    std::fs::create_dir_all(dir.join("in_the_way/validation_force.csv")).unwrap();
+    let out = rocs(
+        &[
+            "validate",
+            "--out",
+            "in_the_way",
+            "--measured",
+            "good.csv",
+            "--speed",
+            "120",
+        ],
+        &dir,
+    );
+    let err = stderr(&out);
+    assert_eq!(code(&out), 2, "{err}");
+    assert!(err.contains("validation_force.csv"), "{err}");
+    assert_eq!(
+        std::fs::read_dir(dir.join("in_the_way")).unwrap().count(),
+        1
+    );
 }
 
 /// `rocs reproduce --measured` checks the measurement before its first stage.

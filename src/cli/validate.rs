@@ -143,7 +143,11 @@ pub fn run(args: &ValidateArgs) -> Result<ExitCode> {
         }),
     };
     let measured = validation::read_measured(&args.measured, &options)?;
-    rocs::fsio::check_output_folder(&args.out)?;
+    rocs::output::validation::check_destination(
+        &args.out,
+        matches!(measured, validation::Measured::Record(_)),
+        !args.no_plots,
+    )?;
     let source = args.measured.display().to_string();
     let v: Validation = validation::validate(
         &case,

@@ -450,6 +450,35 @@ fn write_run_views(
     Ok(written)
 }
 
+/// The files [`write_validation`] writes into `dir` (`record`: the measurement is a record, not
+/// a statistics table; `plots`: with the figures), known before the run.
+pub fn files(dir: &Path, record: bool, plots: bool) -> Vec<PathBuf> {
+    let mut files = vec![dir.join("validation.json"), dir.join("validation.csv")];
+    if record {
+        files.push(dir.join("validation_force.csv"));
+        if plots {
+            for stem in [
+                "validation_force",
+                "validation_spectrum",
+                "validation_histogram",
+            ] {
+                files.extend(super::figure_files(&dir.join(stem)));
+            }
+        }
+    }
+    files
+}
+
+/// Checks, before the run and writing nothing, that `dir` can receive [`write_validation`]'s
+/// files: it is or can become a folder, and none of [`files`] is a folder.
+pub fn check_destination(
+    dir: &Path,
+    record: bool,
+    plots: bool,
+) -> Result<(), crate::fsio::OutputFolderError> {
+    crate::fsio::check_output_files(dir, &files(dir, record, plots))
+}
+
 /// Writes every file of a validation: `validation.json`, `validation.csv`, and for a record
 /// `validation_force.csv` and (with `plots`) `validation_force`, `validation_spectrum`,
 /// `validation_histogram` `.svg`/`.png`.
