@@ -5,7 +5,7 @@
 //! unit interval of the samplers onto the bounds.
 
 use super::StudyError;
-use crate::case::{Case, CaseError, CaseTree};
+use crate::case::{number, Case, CaseError, CaseTree};
 use serde::{Deserialize, Serialize};
 
 /// How a parameter is distributed between its bounds.
@@ -203,7 +203,7 @@ impl Space {
             if matches!(tree.get(&p.path), Some(toml::Value::Integer(_))) {
                 return Err(bad(
                     &p.path,
-                    nominal,
+                    number(nominal),
                     "a continuous field: this one is an integer (a count, an index or an order), \
 which a sampled value between two bounds cannot set",
                 ));
@@ -211,7 +211,7 @@ which a sampled value between two bounds cannot set",
             if p.path.starts_with("simulation.speeds_kmh") {
                 return Err(bad(
                     &p.path,
-                    nominal,
+                    number(nominal),
                     "a field that changes the simulation at a given speed: the speeds of a study \
 are its list of speeds, each run uses one of them",
                 ));
@@ -221,7 +221,7 @@ are its list of speeds, each run uses one of them",
                     if !(pct.is_finite() && pct > 0.0 && pct < 100.0) {
                         return Err(bad(
                             &p.path,
-                            format!("range_pct = {pct}"),
+                            format!("range_pct = {}", number(pct)),
                             "a percentage in (0, 100)",
                         ));
                     }
@@ -240,12 +240,16 @@ are its list of speeds, each run uses one of them",
             if !(lower.is_finite() && upper.is_finite() && lower < upper) {
                 return Err(bad(
                     &p.path,
-                    format!("[{lower}, {upper}]"),
+                    format!("[{}, {}]", number(lower), number(upper)),
                     "finite bounds with lower < upper",
                 ));
             }
             if p.distribution == Distribution::LogUniform && lower <= 0.0 {
-                return Err(bad(&p.path, lower, "lower > 0 for a log-uniform parameter"));
+                return Err(bad(
+                    &p.path,
+                    number(lower),
+                    "lower > 0 for a log-uniform parameter",
+                ));
             }
             if parameters.iter().any(|q: &Parameter| q.path == p.path) {
                 return Err(bad(&p.path, "twice", "each path once"));
@@ -269,7 +273,7 @@ are its list of speeds, each run uses one of them",
                     .map_err(|e| {
                         bad(
                             &parameter.path,
-                            v,
+                            number(v),
                             &format!("a value giving a valid case: {e}"),
                         )
                     })?;
@@ -278,7 +282,7 @@ are its list of speeds, each run uses one of them",
             if ends[0].same_simulation(&ends[1]) {
                 return Err(bad(
                     &parameter.path,
-                    format!("[{lower}, {upper}]"),
+                    format!("[{}, {}]", number(lower), number(upper)),
                     "a field that changes the simulation: the case at the lower and at the upper \
 bound is the same (is the field unused with the case's other settings?)",
                 ));
@@ -392,6 +396,15 @@ mod tests {
                 .contains("unknown field")
         );
         assert!(err("parameter = []\n").contains("at least one"));
+        // Absurd numbers in exponent form, not their 301 digits.
+        let msg = err("[[parameter]]\npath = \"rail.mass_per_length\"\nrange_pct = 1e300\n");
+        assert!(
+            msg.contains("range_pct = 1e300") && msg.len() < 200,
+            "{msg}"
+        );
+        let msg =
+            err("[[parameter]]\npath = \"rail.mass_per_length\"\nlower = 1e300\nupper = 1e-300\n");
+        assert!(msg.contains("[1e300, 1e-300]"), "{msg}");
     }
 
     #[test]
