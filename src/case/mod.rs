@@ -537,9 +537,13 @@ fn coerce(field: &str, reference: &Value, value: Value) -> Result<Value, CaseErr
     let wrong = |v: &Value| CaseError::WrongType {
         field: field.to_string(),
         message: format!(
-            "expected {}, got {} ({v})",
+            "expected {}, got {} ({})",
             type_name(reference),
-            type_name(v)
+            type_name(v),
+            match v {
+                Value::Float(x) => number(*x),
+                other => other.to_string(),
+            }
         ),
     };
     match (reference, value) {
@@ -1185,11 +1189,14 @@ models of the low band (EN 50317's statistics use 20 Hz)"
         ));
     }
     let beta = finite("simulation.newmark_beta", s.newmark_beta)?;
-    if !(beta > 0.0 && beta <= 0.5) {
+    // Below 1e-3 no scheme of the family is left (Fox–Goodwin is 1/12) and `1/(β Δt²)`
+    // overflows for a subnormal β (1e-320 made the factorisation fail with an infinite pivot).
+    if !(1e-3..=0.5).contains(&beta) {
         return Err(CaseError::range(
             "simulation.newmark_beta",
             beta,
-            "must be in (0, 0.5]",
+            "must be in [0.001, 0.5] (1/4: average acceleration, 1/6: linear acceleration, \
+1/12: Fox–Goodwin)",
         ));
     }
     if s.speeds_kmh.is_empty() {
@@ -1401,6 +1408,54 @@ radius, height (or stiffness), rail.bending_stiffness or line.span_length"
             ));
         }
     }
+    // Keys whose reference value is 0 escape the factor-1e8 check; each gets a scale of its
+    // own (1e300 in either made the factorisation fail with a meaningless pivot).
+    // A support damper beyond 1e6 × the critical damping 2 √(k m) of the support under one
+    // span's rail mass is a rigid link, and its `γ/(β Δt) c` swamps the stiffness in K̂.
+    let span_mass = rail.mass_per_length * line.span_length;
+    for (i, s) in supports.iter().enumerate() {
+        let max_damping = 1e6 * 2.0 * (s.stiffness * span_mass).sqrt();
+        if s.damping > max_damping {
+            return Err(CaseError::range(
+                "supports.damping",
+                s.damping,
+                &format!(
+                    "must be at most 1e6 × the critical damping 2 √(k m) of support {i} under one \
+span of rail = {} N s/m (k = {} N/m, m = rail.mass_per_length × line.span_length = {} kg)",
+                    number(max_damping),
+                    number(s.stiffness),
+                    number(span_mass)
+                ),
+            ));
+        }
+    }
+    // A radius of gyration beyond a span is no beam: ρI at most ρA L².
+    let sections = std::iter::once((
+        "rail.rotary_inertia".to_string(),
+        rail.mass_per_length,
+        rail.rotary_inertia,
+    ))
+    .chain(rail.segments.iter().enumerate().map(|(i, s)| {
+        (
+            format!("rail.segments[{i}].rotary_inertia"),
+            s.mass_per_length,
+            s.rotary_inertia,
+        )
+    }));
+    for (field, rho_a, rho_i) in sections {
+        let max = rho_a * line.span_length.powi(2);
+        if rho_i > max {
+            return Err(CaseError::range(
+                field,
+                rho_i,
+                &format!(
+                    "must be at most mass_per_length × line.span_length² = {} kg m (a radius of \
+gyration of at most one span)",
+                    number(max)
+                ),
+            ));
+        }
+    }
     // The model is linear, for small displacements: the static force alone must not lift the
     // support it stands on by more than a tenth of a span.
     let k0 = supports[0].stiffness;
@@ -1595,6 +1650,9 @@ mod tests {
             ("evaluation.filter_cutoff=1e9", "evaluation.filter_cutoff"),
             ("line.span_length=1e300", "line.span_length"),
             ("simulation.time_step=1e-300", "simulation.time_step"),
+            ("simulation.newmark_beta=1e-320", "simulation.newmark_beta"),
+            ("supports.damping=1e300", "supports.damping"),
+            ("rail.rotary_inertia=1e300", "rail.rotary_inertia"),
             ("simulation.speeds_kmh=[1e-9]", "simulation.speeds_kmh[0]"),
         ] {
             let mut t = CaseTree::reference();
@@ -1616,10 +1674,16 @@ mod tests {
         assert_eq!(number(0.0005), "0.0005");
         assert_eq!(number(123456789.0), "123456789");
         assert_eq!(number(0.0), "0");
-        for set in ["line.span_length=1e300", "simulation.time_step=1e-300"] {
+        for set in [
+            "line.span_length=1e300",
+            "simulation.time_step=1e-300",
+            "simulation.gravity=1e300",
+        ] {
             let mut t = CaseTree::reference();
-            t.set_assignment(set).unwrap();
-            let msg = t.build().unwrap_err().to_string();
+            let msg = match t.set_assignment(set) {
+                Err(e) => e.to_string(),
+                Ok(()) => t.build().unwrap_err().to_string(),
+            };
             let longest_digit_run = msg
                 .split(|c: char| !c.is_ascii_digit())
                 .map(str::len)
