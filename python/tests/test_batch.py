@@ -71,8 +71,11 @@ def test_batch_input_errors_come_before_any_run():
         rocs.simulate_many([[1.0]], 120, paths=["rail.beam"])
     fixed = rocs.Case.reference()
     fixed.set("simulation.time_step", 0.001)  # "auto" would shrink the step with the speed
+    fixed.set("evaluation.last_span", 11)  # a one-span window: 72 samples at 400 km/h
     with pytest.raises(rocs.CaseError, match="too fast"):
-        rocs.simulate_many([fixed], 5000)
+        rocs.simulate_many([fixed], 400)
+    with pytest.raises(rocs.CaseError, match="at most 500 km/h"):
+        rocs.simulate_many([ref], 5000)
     with pytest.raises(rocs.CaseError, match="speed_kmh"):
         rocs.simulate_many([ref], -1)
     with pytest.raises(ValueError, match="shape"):
