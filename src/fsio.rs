@@ -64,8 +64,9 @@ pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
     }
 }
 
-/// [`check_output_folder`] for `dir`, and for each of `files` (the files the command will
-/// write in it) that it does not exist as a folder, which a file cannot replace.
+/// Checks, before any run and writing nothing, that `dir` can receive a command's `files`
+/// (the paths it will write in `dir`, e.g. `output::simulate::files`): [`check_output_folder`]
+/// for `dir`, and that none of `files` exists as a folder, which a file cannot replace.
 pub fn check_output_files(dir: &Path, files: &[PathBuf]) -> Result<(), OutputFolderError> {
     check_output_folder(dir)?;
     match files.iter().find(|f| f.is_dir()) {

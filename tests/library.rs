@@ -374,9 +374,9 @@ fn the_files_of_simulate_are_known_before_the_runs() {
         listed.sort();
         assert_eq!(written, listed, "plots = {plots}");
         std::fs::create_dir(dir.join("x")).unwrap();
-        assert!(files::check_destination(&dir, &case, plots).is_ok());
+        assert!(rocs::fsio::check_output_files(&dir, &files::files(&dir, &case, plots)).is_ok());
         std::fs::remove_file(&listed[0]).unwrap();
         std::fs::create_dir(&listed[0]).unwrap();
-        assert!(files::check_destination(&dir, &case, plots).is_err());
+        assert!(rocs::fsio::check_output_files(&dir, &files::files(&dir, &case, plots)).is_err());
     }
 }

@@ -44,7 +44,7 @@ pub struct SimulateArgs {
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let case = args.case.build(&args.speed)?;
-    files::check_destination(&args.out, &case, !args.no_plots)?;
+    rocs::fsio::check_output_files(&args.out, &files::files(&args.out, &case, !args.no_plots))?;
     let start = std::time::Instant::now();
     let runs = simulation::simulate(&case)?;
     let mut summary = Summary::new(&case, &runs);

@@ -143,10 +143,10 @@ pub fn run(args: &ValidateArgs) -> Result<ExitCode> {
         }),
     };
     let measured = validation::read_measured(&args.measured, &options)?;
-    rocs::output::validation::check_destination(
+    let record = matches!(measured, validation::Measured::Record(_));
+    rocs::fsio::check_output_files(
         &args.out,
-        matches!(measured, validation::Measured::Record(_)),
-        !args.no_plots,
+        &rocs::output::validation::files(&args.out, record, !args.no_plots),
     )?;
     let source = args.measured.display().to_string();
     let v: Validation = validation::validate(

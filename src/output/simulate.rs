@@ -81,7 +81,7 @@ pub fn write(
 }
 
 /// The files [`write()`] writes into `dir` for `case` (`plots`: with the figures), known before
-/// the runs so that [`check_destination`] can refuse a folder in the way of one of them.
+/// the runs so that [`crate::fsio::check_output_files`] can refuse a folder in the way of one.
 pub fn files(dir: &Path, case: &Case, plots: bool) -> Vec<PathBuf> {
     let mut files = vec![dir.join("summary.json")];
     for &v in &case.simulation.speeds_kmh {
@@ -100,16 +100,6 @@ pub fn files(dir: &Path, case: &Case, plots: bool) -> Vec<PathBuf> {
         files.extend(figure_files(&dir.join("statistics")));
     }
     files
-}
-
-/// Checks, before the runs and writing nothing, that `dir` can receive [`write()`]'s files:
-/// it is or can become a folder, and none of [`files`] is a folder.
-pub fn check_destination(
-    dir: &Path,
-    case: &Case,
-    plots: bool,
-) -> Result<(), crate::fsio::OutputFolderError> {
-    crate::fsio::check_output_files(dir, &files(dir, case, plots))
 }
 
 /// CSV columns of the pantographs after the first: `pantograph<k>_…` (k from 2), the same

@@ -451,7 +451,8 @@ fn write_run_views(
 }
 
 /// The files [`write_validation`] writes into `dir` (`record`: the measurement is a record, not
-/// a statistics table; `plots`: with the figures), known before the run.
+/// a statistics table; `plots`: with the figures), known before the run for
+/// [`crate::fsio::check_output_files`].
 pub fn files(dir: &Path, record: bool, plots: bool) -> Vec<PathBuf> {
     let mut files = vec![dir.join("validation.json"), dir.join("validation.csv")];
     if record {
@@ -467,16 +468,6 @@ pub fn files(dir: &Path, record: bool, plots: bool) -> Vec<PathBuf> {
         }
     }
     files
-}
-
-/// Checks, before the run and writing nothing, that `dir` can receive [`write_validation`]'s
-/// files: it is or can become a folder, and none of [`files`] is a folder.
-pub fn check_destination(
-    dir: &Path,
-    record: bool,
-    plots: bool,
-) -> Result<(), crate::fsio::OutputFolderError> {
-    crate::fsio::check_output_files(dir, &files(dir, record, plots))
 }
 
 /// Writes every file of a validation: `validation.json`, `validation.csv`, and for a record
