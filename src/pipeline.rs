@@ -57,6 +57,9 @@ pub enum PipelineError {
     /// Occurs when the measurement to validate against is invalid or its validation fails.
     #[error("validation: {0}")]
     Validation(#[from] crate::validation::ValidationError),
+    /// Occurs when a folder or file to write is in the way (checked before any stage).
+    #[error(transparent)]
+    Destination(#[from] crate::fsio::OutputFolderError),
     /// Occurs when the folder holds results of another reproduction.
     #[error("{path}: {message}")]
     OtherReproduction {
@@ -71,7 +74,9 @@ impl PipelineError {
     /// Whether the input is at fault (exit status 2) rather than the run (exit status 1).
     pub fn is_input_error(&self) -> bool {
         match self {
-            PipelineError::Case(_) | PipelineError::OtherReproduction { .. } => true,
+            PipelineError::Case(_)
+            | PipelineError::OtherReproduction { .. }
+            | PipelineError::Destination(_) => true,
             PipelineError::Study { source, .. } => source.is_input_error(),
             PipelineError::Validation(e) => e.is_input_error(),
             _ => false,
@@ -266,6 +271,50 @@ fn check_folder(r: &Reproduction, s: &Specs) -> Result<(), PipelineError> {
     Ok(())
 }
 
+/// Checks, before any stage and writing nothing, that every folder of the reproduction can be
+/// one and that none of the files with fixed names is a folder: `stages.json`, every file of
+/// the simulate stage ([`output::simulate::files`]), each stage's result file, the sweep's and
+/// the indices' tables, the report and, with a measurement, the validation's files. (The
+/// studies' figures are named from their results; a folder in the way of one of them fails that
+/// stage's writing, and running again resumes from its journal.)
+fn check_destination(r: &Reproduction, s: &Specs) -> Result<(), crate::fsio::OutputFolderError> {
+    let d = |stage: &str| r.dir.join(stage);
+    let mut folders = vec![
+        (r.dir.clone(), vec![r.dir.join("stages.json")]),
+        (
+            d("simulate"),
+            output::simulate::files(&d("simulate"), &s.case, true),
+        ),
+        (d("modes"), vec![d("modes").join("modes.json")]),
+        (
+            d("sweep"),
+            vec![d("sweep").join("sweep.json"), d("sweep").join("sweep.csv")],
+        ),
+        (
+            d("sensitivity"),
+            vec![
+                d("sensitivity").join("indices.json"),
+                d("sensitivity").join("sample.csv"),
+            ],
+        ),
+        (d("optimize"), vec![d("optimize").join("optimum.json")]),
+        (
+            d("report"),
+            vec![d("report").join("index.html"), d("report").join("index.md")],
+        ),
+    ];
+    if let Some(m) = &r.measured {
+        let record = matches!(m.measured, crate::validation::Measured::Record(_));
+        folders.push((
+            d("validate"),
+            output::validation::files(&d("validate"), record, true),
+        ));
+    }
+    folders
+        .iter()
+        .try_for_each(|(dir, files)| crate::fsio::check_output_files(dir, files))
+}
+
 /// The results of every stage, as read back from their files.
 #[derive(Debug, Clone)]
 pub struct StageResults {
@@ -315,6 +364,7 @@ pub fn run(r: &Reproduction, progress: &dyn Progress) -> Result<PathBuf, Pipelin
     if let Some(m) = &r.measured {
         crate::validation::check(&s.case, &m.measured, m.speed_kmh)?;
     }
+    check_destination(r, &s)?;
     let markers_path = r.dir.join("stages.json");
     let mut markers = read_markers(&markers_path);
     for (i, &name) in STAGES.iter().enumerate() {

@@ -422,6 +422,36 @@ fn reproduce_into_a_folder_of_another_case_is_refused_before_any_stage() {
 }
 
 #[test]
+fn reproduce_refuses_a_folder_or_file_in_the_way_before_any_stage() {
+    // The report is written last, after every stage: a folder in its way must be found first.
+    for (name, in_the_way, is_folder) in [
+        ("report", "R/report/index.html", true),
+        ("simulate", "R/simulate", false),
+        ("validation", "R/validate/validation.json", true),
+    ] {
+        let dir = scratch(&format!("reproduce_in_the_way_{name}"));
+        let path = dir.join(in_the_way);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        if is_folder {
+            std::fs::create_dir(&path).unwrap();
+        } else {
+            std::fs::write(&path, "not a folder").unwrap();
+        }
+        std::fs::write(dir.join("m.toml"), "speed_kmh = 120\nmean_N = 120\n").unwrap();
+        let mut args = vec!["reproduce", "--quick", "--out", "R"];
+        if name == "validation" {
+            args.extend(["--measured", "m.toml"]);
+        }
+        let out = rocs(&args, &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(in_the_way.rsplit('/').next().unwrap()), "{stderr}");
+        assert!(!dir.join("R/stages.json").exists(), "{name}: no stage ran");
+        assert!(!dir.join("R/modes").exists(), "{name}: no stage ran");
+    }
+}
+
+#[test]
 fn a_second_optimize_removes_the_first_ones_stale_files_but_no_others() {
     let dir = scratch("optimize_stale");
     std::fs::create_dir_all(dir.join("o")).unwrap();

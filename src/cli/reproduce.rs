@@ -12,8 +12,9 @@ use std::path::PathBuf;
     after_help = "Stages, each in its own folder of --out: simulate/, modes/, sweep/, \
 sensitivity/, optimize/; then report/index.html (self-contained: figures inline) and \
 report/index.md. A finished stage is skipped when run again with the same case; the sweep and \
-Sobol stages resume from their journals. A folder holding another case's reproduction is \
-refused before any stage runs. --quick uses small samples (Sobol N = 32, 5 sweep steps, \
+Sobol stages resume from their journals. A folder holding another case's reproduction, or a \
+folder where one of the stages' result files or the report goes, is refused before any stage \
+runs. --quick uses small samples (Sobol N = 32, 5 sweep steps, \
 optimisation budget 72): 1–2 minutes on 2 cores. The default (N = 1024, 9 steps, budget 160) \
 takes about 15 minutes on 2 cores (estimated from the study throughput: the Sobol stage's 46 080 \
 runs at about 26–31 runs/s per core)."
