@@ -445,7 +445,10 @@ fn reproduce_refuses_a_folder_or_file_in_the_way_before_any_stage() {
         let out = rocs(&args, &dir);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
-        assert!(stderr.contains(in_the_way.rsplit('/').next().unwrap()), "{stderr}");
+        assert!(
+            stderr.contains(in_the_way.rsplit('/').next().unwrap()),
+            "{stderr}"
+        );
         assert!(!dir.join("R/stages.json").exists(), "{name}: no stage ran");
         assert!(!dir.join("R/modes").exists(), "{name}: no stage ran");
     }
