@@ -14,16 +14,9 @@ use rocs::case::{Case, CaseTree};
 use rocs::simulation::SpeedSummary;
 
 fn run(base: &CaseTree, time_step: f64, elements_per_span: usize, speed: f64) -> SpeedSummary {
-    let mut tree = base.clone();
-    tree.set("simulation.time_step", toml::Value::Float(time_step))
-        .and_then(|_| {
-            tree.set(
-                "line.elements_per_span",
-                toml::Value::Integer(elements_per_span as i64),
-            )
-        })
-        .expect("valid override");
-    let case = tree.build().expect("valid case");
+    let case = base
+        .with_discretisation(time_step, elements_per_span)
+        .expect("valid case");
     rocs::simulation::run(&case, speed).expect("run").summary
 }
 

@@ -621,16 +621,8 @@ fn gauss_run(case: &Case, speed: f64, h: f64) -> ForceStatistics {
 }
 
 fn with(base: &CaseTree, time_step: f64, elements_per_span: usize) -> Case {
-    let mut tree = base.clone();
-    tree.set("simulation.time_step", toml::Value::Float(time_step))
-        .and_then(|_| {
-            tree.set(
-                "line.elements_per_span",
-                toml::Value::Integer(elements_per_span as i64),
-            )
-        })
-        .expect("valid override");
-    tree.build().expect("case")
+    base.with_discretisation(time_step, elements_per_span)
+        .expect("valid case")
 }
 
 fn newmark_run(case: &Case, speed_kmh: f64) -> ForceStatistics {

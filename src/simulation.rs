@@ -459,14 +459,10 @@ pub fn check_discretisation(
     let per = case.line.elements_per_span;
     let variant =
         |time_step: f64, elements_per_span: usize| -> Result<SpeedSummary, SimulationError> {
-            let mut tree = case.tree().clone();
-            tree.set("simulation.time_step", toml::Value::Float(time_step))?;
-            tree.set(
-                "line.elements_per_span",
-                toml::Value::Integer(elements_per_span as i64),
-            )?;
-            // A valid case stays valid when finer, except past the size limits (then: an error).
-            Ok(run(&tree.build()?, speed_kmh)?.summary)
+            let finer = case
+                .tree()
+                .with_discretisation(time_step, elements_per_span)?;
+            Ok(run(&finer, speed_kmh)?.summary)
         };
     let base = run(case, speed_kmh)?.summary;
     let half_step = variant(dt / 2.0, per)?;

@@ -702,6 +702,24 @@ impl CaseTree {
         Ok(tree)
     }
 
+    /// This case with another discretisation (`simulation.time_step` \[s\] and
+    /// `line.elements_per_span`), built: how the discretisation check and the convergence
+    /// studies refine a case. A valid case stays valid when finer, except past the size limits
+    /// (then an error names them).
+    pub fn with_discretisation(
+        &self,
+        time_step: f64,
+        elements_per_span: usize,
+    ) -> Result<Case, CaseError> {
+        let mut tree = self.clone();
+        tree.set("simulation.time_step", Value::Float(time_step))?;
+        tree.set(
+            "line.elements_per_span",
+            Value::Integer(elements_per_span as i64),
+        )?;
+        tree.build()
+    }
+
     /// Sets the value at a dotted path such as `rail.bending_stiffness` or `pantograph.masses[0]`.
     pub fn set(&mut self, path: &str, value: Value) -> Result<(), CaseError> {
         let segments = parse_path(path)?;
