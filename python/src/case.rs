@@ -79,7 +79,7 @@ impl PyCase {
     /// accepted for real fields. Raises :class:`rocs.CaseError` (and leaves the case unchanged)
     /// for an unknown key, a wrong type or a value out of range.
     fn set(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let value = convert::to_toml(value)?;
+        let value = convert::to_toml(value, path)?;
         let mut tree = self.tree.clone();
         tree.set_path(path, value).map_err(errors::case)?;
         *self = Self::from_tree(tree)?;
@@ -95,7 +95,7 @@ impl PyCase {
         let mut tree = self.tree.clone();
         for (path, value) in values.iter() {
             let path: String = path.extract()?;
-            tree.set_path(&path, convert::to_toml(&value)?)
+            tree.set_path(&path, convert::to_toml(&value, &path)?)
                 .map_err(errors::case)?;
         }
         *self = Self::from_tree(tree)?;

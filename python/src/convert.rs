@@ -1,18 +1,49 @@
 //! Conversions between Python objects and the library's TOML and JSON values. Nothing here
 //! computes: a value crosses the boundary unchanged (an `f64` stays the same `f64`).
 
+use crate::errors;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-/// A Python value as the TOML value `CaseTree::set_path` takes (the same as a `--set` value).
-pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+/// Deepest nesting of lists and dicts in a case value (the case format's deepest is a list of
+/// tables of lists, 3). Deeper values are refused, not recursed into: a self-referential list
+/// overflowed the stack (a segmentation fault).
+const MAX_DEPTH: usize = 16;
+
+/// A Python value as the TOML value `CaseTree::set_path` takes at `path` (the same as a `--set`
+/// value); `path` names the field in errors.
+pub fn to_toml(value: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
+    to_toml_at(value, path, 0)
+}
+
+/// `str(value)`, or a placeholder when Python refuses (an int of more than 4300 digits).
+fn shown(value: &Bound<'_, PyAny>) -> String {
+    value
+        .str()
+        .map(|s| s.to_string())
+        .unwrap_or_else(|_| "(a number too long to print)".into())
+}
+
+fn to_toml_at(value: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<toml::Value> {
+    if depth > MAX_DEPTH {
+        return Err(errors::CaseError::new_err(format!(
+            "`{path}`: a value nested more than {MAX_DEPTH} lists or dicts deep (is it \
+self-referential?); a case value is at most a list of tables of lists"
+        )));
+    }
     // bool before int: Python's bool is an int.
     if value.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(value.extract()?));
     }
     if value.is_instance_of::<PyInt>() {
-        return Ok(toml::Value::Integer(value.extract()?));
+        return value.extract().map(toml::Value::Integer).map_err(|_| {
+            errors::CaseError::new_err(format!(
+                "`{path}` = {}: an integer must be in -2^63..=2^63-1 (write a float, e.g. 1e21, \
+for a real value)",
+                shown(value)
+            ))
+        });
     }
     if value.is_instance_of::<PyFloat>() {
         return Ok(toml::Value::Float(value.extract()?));
@@ -23,14 +54,17 @@ pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if let Ok(mapping) = value.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, v) in mapping.iter() {
-            table.insert(k.extract::<String>()?, to_toml(&v)?);
+            let k = k.extract::<String>()?;
+            let v = to_toml_at(&v, &format!("{path}.{k}"), depth + 1)?;
+            table.insert(k, v);
         }
         return Ok(toml::Value::Table(table));
     }
     if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
         let items = value
             .try_iter()?
-            .map(|item| to_toml(&item?))
+            .enumerate()
+            .map(|(i, item)| to_toml_at(&item?, &format!("{path}[{i}]"), depth + 1))
             .collect::<PyResult<Vec<_>>>()?;
         return Ok(toml::Value::Array(items));
     }
@@ -39,7 +73,7 @@ pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     if value.hasattr("tolist")? {
         let plain = value.call_method0("tolist")?;
         if !plain.is(value) {
-            return to_toml(&plain);
+            return to_toml_at(&plain, path, depth + 1);
         }
     }
     if let Ok(i) = value.extract::<i64>() {
@@ -49,7 +83,8 @@ pub fn to_toml(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
         return Ok(toml::Value::Float(f));
     }
     Err(PyTypeError::new_err(format!(
-        "cannot use a value of type {} in a case (expected a number, string, bool, list or dict)",
+        "`{path}`: cannot use a value of type {} in a case (expected a number, string, bool, \
+list or dict)",
         value.get_type().name()?
     )))
 }

@@ -120,3 +120,45 @@ def test_file_errors_have_the_cli_message(cli, tmp_path):
 def test_unsupported_values_are_type_errors():
     with pytest.raises(TypeError, match="object"):
         rocs.Case.reference().set("rail.bending_stiffness", object())
+
+
+def test_deep_or_self_referential_values_are_case_errors_not_a_crash():
+    # Converting them recursed without limit: a segmentation fault (stack overflow) that took
+    # the interpreter down. In a subprocess, so that a crash fails this test only.
+    import subprocess
+    import sys
+
+    code = """
+import rocs
+loop = []
+loop.append(loop)
+deep = {}
+cur = deep
+for _ in range(100000):
+    cur["a"] = {}
+    cur = cur["a"]
+for value, path in [(loop, "simulation.speeds_kmh"), (deep, "rail")]:
+    try:
+        rocs.Case.reference().set(path, value)
+    except rocs.CaseError as e:
+        print(e)
+"""
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith("`simulation.speeds_kmh[0][0][0]") and "nested more than 16" in lines[0]
+    assert lines[1].startswith("`rail.a.a.a") and "nested more than 16" in lines[1]
+
+
+def test_huge_ints_and_none_name_the_field():
+    c = rocs.Case.reference()
+    with pytest.raises(rocs.CaseError) as err:
+        c.set("rail.bending_stiffness", 2**70)  # was OverflowError: Python int too large ...
+    assert str(err.value).startswith("`rail.bending_stiffness` = 1180591620717411303424: ")
+    assert "-2^63..=2^63-1" in str(err.value)
+    with pytest.raises(rocs.CaseError, match=r"^`pantograph.masses\[1\]` = -1180591620717411303424"):
+        c.update({"pantograph.masses": [1.0, -(2**70), 3.0]})
+    with pytest.raises(TypeError, match=r"^`rail.bending_stiffness`: .*NoneType"):
+        c.set("rail.bending_stiffness", None)
+    assert c == rocs.Case.reference()
