@@ -59,15 +59,21 @@ where
     T: Send,
     F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync,
 {
-    if threads == Some(0) {
-        return Err(PyValueError::new_err(
-            "threads = 0: must be at least 1 (or None for all cores)",
-        ));
+    let max = crate::convert::MAX_THREADS as usize;
+    if let Some(n) = threads.filter(|n| !(1..=max).contains(n)) {
+        return Err(PyValueError::new_err(format!(
+            "threads = {n}: must be in 1..={max} (or None for all cores)"
+        )));
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
-        .map_err(|e| PyValueError::new_err(format!("cannot start {threads:?} threads: {e}")))?;
+        .map_err(|e| {
+            PyValueError::new_err(format!(
+                "cannot start {} threads: {e}",
+                threads.map_or("all cores'".into(), |n| n.to_string())
+            ))
+        })?;
     let cancel = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
     let (done_tx, done_rx) = mpsc::channel::<()>();
@@ -350,10 +356,10 @@ fn statistics_matrix<'py>(
 pub fn simulate_many<'py>(
     py: Python<'py>,
     cases: &Bound<'py, PyAny>,
-    speed_kmh: f64,
+    #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
     paths: Option<Vec<String>>,
     case: Option<PyRef<'py, PyCase>>,
-    threads: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let progress = progress.as_ref();
@@ -465,10 +471,10 @@ pub fn evaluate<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyDict>,
     X: &Bound<'py, PyAny>,
-    speed_kmh: f64,
+    #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
     output: Option<&Bound<'py, PyAny>>,
     case: Option<PyRef<'py, PyCase>>,
-    threads: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let progress = progress.as_ref();

@@ -2,7 +2,7 @@
 //! computes: a value crosses the boundary unchanged (an `f64` stays the same `f64`).
 
 use crate::errors;
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -89,6 +89,84 @@ list or dict)",
     )))
 }
 
+/// Whether `value` is a Python or NumPy bool (an int to Python, but never a number here).
+fn is_bool(value: &Bound<'_, PyAny>) -> bool {
+    value.is_instance_of::<PyBool>()
+        || value
+            .get_type()
+            .name()
+            .is_ok_and(|n| n == "bool_" || n == "bool")
+}
+
+/// The real number argument `name`: any int, float or NumPy scalar, but not a bool
+/// (`speed_kmh=True` ran at 1 km/h).
+pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    if is_bool(value) {
+        return Err(PyTypeError::new_err(format!(
+            "{name} = {}: expected a number, not a bool",
+            shown(value)
+        )));
+    }
+    value.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name}: expected a number, got {}",
+            value
+                .get_type()
+                .name()
+                .map_or("?".into(), |n| n.to_string())
+        ))
+    })
+}
+
+/// A list of real numbers (`None` stays `None`), each as [`real`].
+pub fn reals(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<f64>>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    if value.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a list of numbers, got a string"
+        )));
+    }
+    value
+        .try_iter()
+        .map_err(|_| PyTypeError::new_err(format!("{name}: expected a list of numbers")))?
+        .enumerate()
+        .map(|(i, v)| real(&v?, &format!("{name}[{i}]")))
+        .collect::<PyResult<Vec<_>>>()
+        .map(Some)
+}
+
+/// The count argument `name` (`None` stays `None`) in `lo..=hi`: a `ValueError` naming the
+/// argument, the value and the range for a negative or huge int (it was an `OverflowError`
+/// without any of them), a `TypeError` for a bool or a non-integer.
+pub fn count(value: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> PyResult<Option<u64>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    if is_bool(value) || !value.hasattr("__index__")? {
+        return Err(PyTypeError::new_err(format!(
+            "{name} = {}: expected an integer, got {}",
+            shown(value),
+            value
+                .get_type()
+                .name()
+                .map_or("?".into(), |n| n.to_string())
+        )));
+    }
+    match value.extract::<u64>() {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(Some(n)),
+        _ if hi == u64::MAX => Err(PyValueError::new_err(format!(
+            "{name} = {}: must be an integer in {lo}..=2^64-1",
+            shown(value)
+        ))),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} = {}: must be an integer in {lo}..={hi}",
+            shown(value)
+        ))),
+    }
+}
+
 /// A TOML value as a Python object (tables become dicts, arrays lists).
 pub fn from_toml<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match value {
@@ -157,4 +235,49 @@ pub fn to_python<'py, T: serde::Serialize>(
     let json = serde_json::to_value(value)
         .map_err(|e| PyTypeError::new_err(format!("cannot convert a result: {e}")))?;
     from_json(py, &json)
+}
+
+/// Largest `threads`, as the command line's `--threads`.
+pub const MAX_THREADS: u64 = 1024;
+
+// Argument extractors (`#[pyo3(from_py_with = ...)]`), each naming its argument.
+
+/// `speed_kmh` [km/h].
+pub fn speed_kmh(value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    real(value, "speed_kmh")
+}
+
+/// `speeds_kmh` [km/h].
+pub fn speeds_kmh(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    reals(value, "speeds_kmh")
+}
+
+/// `threads`: 1 to [`MAX_THREADS`] (a million threads took half a minute to fail).
+pub fn threads(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    Ok(count(value, "threads", 1, MAX_THREADS)?.map(|n| n as usize))
+}
+
+macro_rules! non_negative_counts {
+    ($($name:ident: $t:ty),*) => {$(
+        #[doc = concat!("`", stringify!($name), "`: a non-negative integer (the library checks its range).")]
+        #[allow(clippy::unnecessary_cast)] // `seed` is a u64 already
+        pub fn $name(value: &Bound<'_, PyAny>) -> PyResult<$t> {
+            count(value, stringify!($name), 0, u64::MAX)?
+                .map(|n| n as $t)
+                .ok_or_else(|| {
+                    PyTypeError::new_err(concat!(stringify!($name), ": expected an integer, got None"))
+                })
+        }
+    )*};
+}
+non_negative_counts!(steps: usize, samples: usize, resamples: usize, budget: usize, seed: u64);
+
+/// `initial`: a non-negative integer or `None`.
+pub fn initial(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    Ok(count(value, "initial", 0, u64::MAX)?.map(|n| n as usize))
+}
+
+/// `scramble`: a seed (a non-negative integer) or `None`.
+pub fn scramble(value: &Bound<'_, PyAny>) -> PyResult<Option<u64>> {
+    count(value, "scramble", 0, u64::MAX)
 }

@@ -139,7 +139,7 @@ impl PyRun {
 pub fn simulate(
     py: Python<'_>,
     case: Option<PyRef<'_, PyCase>>,
-    speed_kmh: f64,
+    #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
 ) -> PyResult<PyRun> {
     let case = case_at_speed(case, speed_kmh)?;
     let window_m = case.evaluation_window();
@@ -178,7 +178,7 @@ pub fn simulate(
 pub fn check_discretisation<'py>(
     py: Python<'py>,
     case: Option<PyRef<'_, PyCase>>,
-    speed_kmh: f64,
+    #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let case = case_at_speed(case, speed_kmh)?;
     let check = py

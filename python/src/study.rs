@@ -212,10 +212,10 @@ fn run_study(
 pub fn sweep(
     py: Python<'_>,
     space: Option<&Bound<'_, PyAny>>,
-    speeds_kmh: Option<Vec<f64>>,
-    steps: usize,
+    #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
+    #[pyo3(from_py_with = crate::convert::steps)] steps: usize,
     case: Option<PyRef<'_, PyCase>>,
-    threads: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<PyStudyResult> {
     let (tree, speeds) = tree_at(case, speeds_kmh)?;
@@ -281,16 +281,16 @@ pub fn sweep(
 pub fn sobol(
     py: Python<'_>,
     space: Option<&Bound<'_, PyAny>>,
-    samples: usize,
-    speeds_kmh: Option<Vec<f64>>,
+    #[pyo3(from_py_with = crate::convert::samples)] samples: usize,
+    #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
     outputs: Option<Vec<String>>,
     second_order: bool,
-    scramble: Option<u64>,
-    resamples: usize,
+    #[pyo3(from_py_with = crate::convert::scramble)] scramble: Option<u64>,
+    #[pyo3(from_py_with = crate::convert::resamples)] resamples: usize,
     conf_level: f64,
-    seed: u64,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
     case: Option<PyRef<'_, PyCase>>,
-    threads: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<PyStudyResult> {
     let (tree, speeds) = tree_at(case, speeds_kmh)?;
@@ -365,16 +365,16 @@ pub fn sobol(
 pub fn optimise(
     py: Python<'_>,
     space: Option<&Bound<'_, PyAny>>,
-    speeds_kmh: Option<Vec<f64>>,
+    #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
     method: &str,
     objective: &str,
     joint: bool,
     weights: Option<Vec<f64>>,
-    budget: usize,
-    initial: Option<usize>,
-    seed: u64,
+    #[pyo3(from_py_with = crate::convert::budget)] budget: usize,
+    #[pyo3(from_py_with = crate::convert::initial)] initial: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
     case: Option<PyRef<'_, PyCase>>,
-    threads: Option<usize>,
+    #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
 ) -> PyResult<PyStudyResult> {
     let (tree, speeds) = tree_at(case, speeds_kmh)?;
     let space = match space {

@@ -133,3 +133,23 @@ def test_progress_is_reported_and_can_stop_the_batch():
 
     with pytest.raises(Stop):
         rocs.simulate_many([rocs.Case.reference()] * 50, 150, threads=1, progress=stop)
+
+
+def test_threads_are_checked_with_their_range():
+    ref = rocs.Case.reference()
+    # 5000 and more started threads until the system refused (half a minute), and -1 or 2**70
+    # were an OverflowError without the argument; True was one thread.
+    for threads in [1025, 10**6, -1, 2**70]:
+        with pytest.raises(ValueError, match=rf"^threads = {threads}: must be .*1\.\.=1024"):
+            rocs.simulate_many([ref], 150, threads=threads)
+    with pytest.raises(TypeError, match="threads = True: expected an integer"):
+        rocs.evaluate({"names": ["EI"]}, [[2.0e5]], 150, threads=True)
+    with pytest.raises(ValueError, match="threads = 0"):
+        rocs.sweep("paper5", threads=0)
+
+
+def test_a_bool_speed_is_a_type_error_in_batches():
+    with pytest.raises(TypeError, match="speed_kmh = True"):
+        rocs.simulate_many([rocs.Case.reference()], True)
+    with pytest.raises(TypeError, match="speed_kmh = True"):
+        rocs.evaluate({"names": ["EI"]}, [[2.0e5]], True)

@@ -91,3 +91,12 @@ def test_check_discretisation_equals_the_cli_check_and_its_sentence(cli, tmp_pat
     assert check == summary["discretisation_check"][0]  # every number, bit for bit
     assert advice in printed.stdout
     assert advice.startswith("40 km/h: not converged") and "from the mesh" in advice
+
+
+@pytest.mark.parametrize("speed", [True, np.True_])
+def test_a_bool_speed_is_a_type_error(speed):
+    # Python's True is an int: it ran at 1 km/h (1.7 million steps, 40 s) without a word.
+    with pytest.raises(TypeError, match="speed_kmh = True: expected a number, not a bool"):
+        rocs.simulate(None, speed)
+    with pytest.raises(TypeError, match="speed_kmh"):
+        rocs.check_discretisation(None, speed)

@@ -101,3 +101,32 @@ def test_optimise_equals_rocs_optimize(cli, tmp_path):
     assert designs[0] == "nominal" and "rocs direct" in designs
     best = result.table["objective_std_N"][designs.index("rocs direct")]
     assert best <= result.table["objective_std_N"][0]  # verified, and no worse than nominal
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda v: rocs.sweep("paper5", steps=v), "steps"),
+    (lambda v: rocs.sobol(SPACE, samples=v), "samples"),
+    (lambda v: rocs.sobol(SPACE, samples=4, resamples=v), "resamples"),
+    (lambda v: rocs.sobol(SPACE, samples=4, seed=v), "seed"),
+    (lambda v: rocs.sobol(SPACE, samples=4, scramble=v), "scramble"),
+    (lambda v: rocs.optimise("paper5", budget=v), "budget"),
+    (lambda v: rocs.optimise("paper5", initial=v), "initial"),
+    (lambda v: rocs.optimise("paper5", seed=v), "seed"),
+])
+def test_study_counts_name_the_argument_value_and_range(call, name):
+    # Negative and huge ints were an OverflowError ("can't convert negative int to unsigned",
+    # "int too big to convert") naming neither; True was taken as 1 (samples=True: a study of
+    # one base sample).
+    for v in [-1, 2**70]:
+        with pytest.raises(ValueError, match=rf"^{name} = {v}: must be an integer in 0\.\.=2\^64-1"):
+            call(v)
+    with pytest.raises(TypeError, match=rf"^{name} = True: expected an integer"):
+        call(True)
+
+
+def test_study_speeds_refuse_bools():
+    # [True] ran the sweep at 1 km/h (35 s).
+    with pytest.raises(TypeError, match=r"speeds_kmh\[1\] = True: expected a number"):
+        rocs.sweep("paper5", speeds_kmh=[150, True])
+    with pytest.raises(TypeError, match="speeds_kmh: expected a list of numbers, got a string"):
+        rocs.sobol(SPACE, samples=4, speeds_kmh="150")
