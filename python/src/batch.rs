@@ -146,20 +146,46 @@ fn resolve(name: &str) -> String {
         .to_string()
 }
 
-/// Checks that `path` is a numeric key of `tree`, with the library's message if it is not.
-fn check_path(tree: &CaseTree, path: &str) -> PyResult<()> {
-    if tree.get_f64(path).is_some() {
-        return Ok(());
+/// Checks that `paths` are numeric keys of `tree`, each once, that a row's value sets (the
+/// library's message for a path that is no key). Not a speed: every run is at `speed_kmh`, so
+/// the column would be ignored (as `rocs::study::space` refuses it for a study).
+fn check_paths(tree: &CaseTree, paths: &[String]) -> PyResult<()> {
+    for (i, path) in paths.iter().enumerate() {
+        if let Some(j) = paths[..i].iter().position(|p| p == path) {
+            return Err(errors::CaseError::new_err(format!(
+                "`{path}`: columns {j} and {i} both set it (the last would silently win); give \
+each path once"
+            )));
+        }
+        if path.starts_with("simulation.speeds_kmh") {
+            return Err(errors::CaseError::new_err(format!(
+                "`{path}`: not a column: every run is at the speed_kmh argument, which would \
+replace it"
+            )));
+        }
+        if tree.get_f64(path).is_some() {
+            continue;
+        }
+        let err = match tree.get(path) {
+            // A key of another type: say so without a probe value the user never gave.
+            Some(v) => CaseError::WrongType {
+                field: path.to_string(),
+                message: format!(
+                    "is {v} in the case, not a number: a column must be a numeric key, e.g. \
+rail.bending_stiffness"
+                ),
+            },
+            None => match tree.clone().set_path(path, toml::Value::Float(0.0)) {
+                Err(e) => e,
+                Ok(()) => CaseError::WrongType {
+                    field: path.to_string(),
+                    message: "is not a number of the case".into(),
+                },
+            },
+        };
+        return Err(errors::case(err));
     }
-    let mut probe = tree.clone();
-    let err = match probe.set_path(path, toml::Value::Float(0.0)) {
-        Err(e) => e,
-        Ok(()) => CaseError::WrongType {
-            field: path.to_string(),
-            message: "is not a number of the case".into(),
-        },
-    };
-    Err(errors::case(err))
+    Ok(())
 }
 
 /// What a batch simulates.
@@ -290,11 +316,29 @@ fn run_jobs(
     Ok(results.into_iter().map(|r| r.expect("checked")).collect())
 }
 
-/// A 2-D float array (any array-like) as rows.
+/// A 2-D float array (any array-like of ints or floats) as rows. Bool, complex, date, string
+/// and object arrays are refused, not cast (NumPy drops an imaginary part, makes `True` 1.0,
+/// a date its day number, `None` NaN), as are masked arrays with a masked value.
 fn matrix_rows(py: Python<'_>, x: &Bound<'_, PyAny>, columns: usize) -> PyResult<Vec<Vec<f64>>> {
-    let array = py
-        .import("numpy")?
-        .call_method1("ascontiguousarray", (x, "float64"))?;
+    let numpy = py.import("numpy")?;
+    if numpy
+        .getattr("ma")?
+        .call_method1("is_masked", (x,))?
+        .is_truthy()?
+    {
+        return Err(PyValueError::new_err(
+            "the sample matrix has masked values: give every value (numpy.ma.filled)",
+        ));
+    }
+    let dtype = numpy.call_method1("asarray", (x,))?.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        return Err(PyTypeError::new_err(format!(
+            "the sample matrix has dtype {}: expected a float or integer array (values in SI units)",
+            dtype.str()?
+        )));
+    }
+    let array = numpy.call_method1("ascontiguousarray", (x, "float64"))?;
     let ndim: usize = array.getattr("ndim")?.extract()?;
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
     if ndim != 2 || shape[1] != columns {
@@ -367,9 +411,7 @@ pub fn simulate_many<'py>(
         Some(names) => {
             let tree = base_tree(case);
             let paths: Vec<String> = names.iter().map(|n| resolve(n)).collect();
-            for p in &paths {
-                check_path(&tree, p)?;
-            }
+            check_paths(&tree, &paths)?;
             let rows = matrix_rows(py, cases, paths.len())?;
             Jobs::Matrix { tree, paths, rows }
         }
@@ -488,11 +530,15 @@ pub fn evaluate<'py>(
             false,
         ),
     };
+    if quantities.is_empty() {
+        return Err(errors::study(
+            "output = []: must name at least one of std, mean, max, min, stat_max, stat_min, \
+contact_loss",
+        ));
+    }
     let tree = base_tree(case);
     let paths = problem_paths(problem)?;
-    for p in &paths {
-        check_path(&tree, p)?;
-    }
+    check_paths(&tree, &paths)?;
     let rows = matrix_rows(py, X, paths.len())?;
     let summaries = run_jobs(
         py,

@@ -1,5 +1,6 @@
 """simulate_many and evaluate: the runs of `rocs sensitivity`, in parallel, whatever the threads."""
 
+import re
 import warnings
 
 import numpy as np
@@ -146,6 +147,45 @@ def test_threads_are_checked_with_their_range():
         rocs.evaluate({"names": ["EI"]}, [[2.0e5]], 150, threads=True)
     with pytest.raises(ValueError, match="threads = 0"):
         rocs.sweep("paper5", threads=0)
+
+
+def test_matrix_columns_that_would_be_ignored_are_refused():
+    # Two columns setting one path: the first was silently overwritten.
+    with pytest.raises(rocs.CaseError, match="columns 0 and 1 both set it"):
+        rocs.evaluate({"names": ["EI", "rail.bending_stiffness"]}, [[1.0e5, 2.1e5]], 150)
+    with pytest.raises(rocs.CaseError, match="columns 0 and 1"):
+        rocs.simulate_many([[1.0e5, 2.0e5]], 150, paths=["EI", "EI"])
+    # A speed column: every run is at speed_kmh, so the column was silently ignored.
+    with pytest.raises(rocs.CaseError, match=r"simulation.speeds_kmh\[0\]`: not a column"):
+        rocs.evaluate({"names": ["simulation.speeds_kmh[0]"]}, [[100.0], [200.0]], 150)
+    # A non-numeric key: the message showed the checker's probe value 0, not the key's value.
+    with pytest.raises(rocs.CaseError) as err:
+        rocs.simulate_many([[1.0]], 120, paths=["rail.beam"])
+    assert str(err.value) == ('`rail.beam`: is "timoshenko" in the case, not a number: a column '
+                              "must be a numeric key, e.g. rail.bending_stiffness")
+
+
+@pytest.mark.parametrize("X", [
+    np.array([[2.0e5 + 1j]]),                       # the imaginary part was dropped
+    np.array([[True]]),                             # True became 1.0 (then a "blow-up")
+    np.array([["2e5"]]),                            # strings were parsed
+    np.array([[None]], dtype=object),               # None became NaN
+    np.array([["2020-01-01"]], dtype="datetime64[D]"),  # a date became its day number
+])
+def test_sample_matrices_of_other_dtypes_are_refused_not_cast(X):
+    with pytest.raises(TypeError, match=re.escape(f"dtype {X.dtype}: expected a float or integer array")):
+        rocs.evaluate({"names": ["EI"]}, X, 150)
+
+
+def test_masked_and_empty_outputs_are_refused():
+    masked = np.ma.masked_array([[2.0e5]], mask=[[True]])  # the mask was ignored
+    with pytest.raises(ValueError, match="masked"):
+        rocs.evaluate({"names": ["EI"]}, masked, 150)
+    # output=[] returned an array of shape (rows, 0) after running every row.
+    with pytest.raises(rocs.StudyError, match=r"output = \[\]"):
+        rocs.evaluate({"names": ["EI"]}, [[2.0e5]], 150, output=[])
+    # Plain ints and float32 are fine.
+    assert rocs.evaluate({"names": ["m1"]}, np.empty((0, 1), dtype=np.int64), 150).shape == (0,)
 
 
 def test_a_bool_speed_is_a_type_error_in_batches():
