@@ -634,11 +634,13 @@ fn set_in_value(
     let child = match (first, node) {
         (Segment::Index(i), Value::Array(a)) => {
             let len = a.len();
+            // The user's value is shown, as for a trailing index (`CaseTree::set`), not the
+            // index: "`rail.point_masses[0].mass` = 0: index must be …" read as the mass.
             a.get_mut(*i).ok_or_else(|| {
                 CaseError::range(
                     path,
-                    *i,
-                    &format!("index must be below the array's length {len}"),
+                    value.to_string(),
+                    &format!("no such element: index {i} must be below the array's length {len}"),
                 )
             })?
         }
@@ -1672,6 +1674,16 @@ mod tests {
             ("supports.damping=1e300", "supports.damping"),
             ("rail.rotary_inertia=1e300", "rail.rotary_inertia"),
             ("simulation.speeds_kmh=[1e-9]", "simulation.speeds_kmh[0]"),
+            // A list the reference leaves empty (the Python audit of session 13: 5e-324 was
+            // accepted and gave a NaN force, reported as a blow-up).
+            (
+                "irregularity.harmonics=[{ amplitude = 1e-4, wavelength = 5e-324 }]",
+                "irregularity.harmonics[0].wavelength",
+            ),
+            (
+                "irregularity.harmonics=[{ amplitude = 1e-4, wavelength = 1e300 }]",
+                "irregularity.harmonics[0].wavelength",
+            ),
         ] {
             let mut t = CaseTree::reference();
             for s in set.split(';') {
@@ -1681,6 +1693,25 @@ mod tests {
                 Err(CaseError::OutOfRange { field: f, .. }) => assert_eq!(f, field, "{set}"),
                 other => panic!("{set}: expected out of range, got {other:?}"),
             }
+        }
+    }
+
+    #[test]
+    fn an_index_past_the_end_shows_the_value_not_the_index() {
+        // The Python audit of session 13: "`rail.point_masses[0].mass` = 0: index must be
+        // below the array's length 0" showed the index where the value goes.
+        for (path, value) in [
+            ("rail.point_masses[0].mass", Value::Float(2.5)),
+            ("pantograph.masses[3]", Value::Float(2.5)),
+        ] {
+            let mut tree = CaseTree::reference();
+            tree.set("rail.point_masses", Value::Array(vec![])).unwrap();
+            let err = tree.set_path(path, value).unwrap_err();
+            let text = err.to_string();
+            assert!(
+                text.starts_with(&format!("`{path}` = 2.5: no such element: index ")),
+                "{text}"
+            );
         }
     }
 

@@ -334,6 +334,32 @@ pub(super) fn irregularity(
     };
     let wear_depth = amplitude("irregularity.wear_depth", f.wear_depth)?;
     let wear_wavelength = positive("irregularity.wear_wavelength", f.wear_wavelength)?;
+    // The reference case has no harmonics, so the factor-1e8 check (check_magnitudes) does not
+    // see their wavelengths: they get the scale of the reference wear wavelength instead (a
+    // subnormal wavelength made 2πx/λ infinite, then a NaN force reported as a blow-up).
+    let reference = super::reference_table()["irregularity"]["wear_wavelength"]
+        .as_float()
+        .expect("the reference case has a wear wavelength");
+    let (shortest, longest) = (
+        reference / super::MAGNITUDE_FACTOR,
+        reference * super::MAGNITUDE_FACTOR,
+    );
+    let wavelength = |field: &str, v: f64| {
+        let v = positive(field, v)?;
+        if (shortest..=longest).contains(&v) {
+            Ok(v)
+        } else {
+            Err(CaseError::range(
+                field,
+                v,
+                &format!(
+                    "must be within a factor {:e} of the reference irregularity.wear_wavelength \
+{reference} m (from {shortest:e} to {longest:e} m)",
+                    super::MAGNITUDE_FACTOR
+                ),
+            ))
+        }
+    };
     let harmonics = f
         .harmonics
         .iter()
@@ -342,7 +368,7 @@ pub(super) fn irregularity(
             let field = |k: &str| format!("irregularity.harmonics[{i}].{k}");
             Ok((
                 amplitude(&field("amplitude"), h.amplitude)?,
-                positive(&field("wavelength"), h.wavelength)?,
+                wavelength(&field("wavelength"), h.wavelength)?,
                 finite(&field("phase"), h.phase)?,
             ))
         })
