@@ -87,7 +87,10 @@ def test_two_python_threads_simulate_concurrently():
 INTERRUPTIBLE = """
 import sys, time
 import rocs
-cases = [rocs.Case.reference()] * 400   # about a minute of work
+# Identical runs share their rail in lock-step groups of 8, so 400 of them took under the 2 s
+# the test waits (CI, session 13: "finished", the interrupt sent after the end). 2000 take
+# about 10 s on 2 slow cores.
+cases = [rocs.Case.reference()] * 2000
 print("started", flush=True)
 t = time.perf_counter()
 try:
