@@ -85,11 +85,14 @@ def test_two_python_threads_simulate_concurrently():
 
 
 INTERRUPTIBLE = """
-import sys, time
+import signal, sys, time
 import rocs
-# Identical runs share their rail in lock-step groups of 8, so 400 of them took under the 2 s
-# the test waits (CI, session 13: "finished", the interrupt sent after the end). 2000 take
-# about 10 s on 2 slow cores.
+# A process started in the background by a non-interactive shell (`cmd &`, as CI may be run)
+# inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler: the Ctrl-C
+# this test sends was dropped and the batch finished (CI of 4de445d). Ctrl-C at a terminal
+# always has the handler; install it so the test measures rocs, not how it was started.
+signal.signal(signal.SIGINT, signal.default_int_handler)
+# 2000 runs take about 10 s on 2 cores, far past the 2 s the test waits.
 cases = [rocs.Case.reference()] * 2000
 print("started", flush=True)
 t = time.perf_counter()
