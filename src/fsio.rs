@@ -1,5 +1,5 @@
 //! File writes that never leave a half-written file under the final name, and survive a power
-//! loss once they have returned.
+//! loss once they have returned; and reads with a size cap ([`read_capped`]).
 //!
 //! Every file rocs writes goes through [`write_atomic`] (bytes in memory) or
 //! [`write_atomic_with`] (an encoder that writes to a path itself, such as the PNG backend):
@@ -133,6 +133,44 @@ pub fn write_atomic_with<E>(
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Most bytes rocs reads from a case or space file (64 MiB). Such a file is text a person
+/// writes; the cap makes a path such as `/dev/zero` an error instead of filling the memory.
+pub const MAX_CASE_FILE_BYTES: u64 = 64 << 20;
+
+/// Most bytes rocs reads from a measured file, a wire profile or a line test's record, after
+/// decompression (512 MiB: about 20 million CSV rows).
+pub const MAX_MEASURED_FILE_BYTES: u64 = 512 << 20;
+
+/// Reads `reader` to its end, or fails once it has given more than `limit` bytes (an
+/// `InvalidData` error that states the limit). Not a check of the file's size beforehand:
+/// a pipe or a device has none, and a user may give `<(zcat record.csv.gz)`.
+pub fn read_capped(reader: impl std::io::Read, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    reader.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "more than {} MiB, the most rocs reads from such a file",
+                limit >> 20
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// [`read_capped`] of the file at `path`, as UTF-8 text.
+pub fn read_text_capped(path: &Path, limit: u64) -> std::io::Result<String> {
+    let bytes = read_capped(std::fs::File::open(path)?, limit)?;
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text ({e})"),
+        )
+    })
 }
 
 /// The directory holding `path` (`.` for a bare file name).

@@ -42,7 +42,6 @@ use crate::signal::{force_statistics, FilterError, ForceStatistics, LowPass, Sta
 use crate::simulation::{self, Run, SimulationError, SpeedSummary};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::Path;
 use thiserror::Error;
 
@@ -718,17 +717,20 @@ pub enum Measured {
 }
 
 fn read_text(path: &Path) -> Result<String, ValidationError> {
+    use crate::fsio::{read_capped, MAX_MEASURED_FILE_BYTES};
     let io = |message: String| ValidationError::Io {
         path: path.display().to_string(),
         message,
     };
-    let bytes = std::fs::read(path).map_err(|e| io(e.to_string()))?;
+    let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+    let bytes = read_capped(file, MAX_MEASURED_FILE_BYTES).map_err(|e| io(e.to_string()))?;
     let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::new();
-        flate2::read::MultiGzDecoder::new(&bytes[..])
-            .read_to_end(&mut out)
-            .map_err(|e| io(format!("gzip: {e}")))?;
-        out
+        // The cap holds for the decompressed text too (a small file can inflate to any size).
+        read_capped(
+            flate2::read::MultiGzDecoder::new(&bytes[..]),
+            MAX_MEASURED_FILE_BYTES,
+        )
+        .map_err(|e| io(format!("gzip: {e}")))?
     } else {
         bytes
     };

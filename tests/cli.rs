@@ -520,3 +520,43 @@ fn joint_optimize_shows_the_joint_objective_and_every_speeds_statistics() {
         assert!((d["objective"].as_f64().unwrap() - expected).abs() < 1e-12 * expected);
     }
 }
+
+/// A path that never ends (`/dev/zero`) given as a case, a space, a wire profile or a
+/// measured record is refused once rocs has read its cap (`fsio::read_capped`), with exit 2
+/// and nothing written; it used to fill the memory.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_endless_input_file_is_refused_at_its_size_cap() {
+    let dir = scratch("endless_input");
+    std::fs::write(
+        dir.join("profiled.toml"),
+        "[irregularity]\nprofile = \"/dev/zero\"\n",
+    )
+    .unwrap();
+    // A space is read as a file when its name ends in `.toml`.
+    std::os::unix::fs::symlink("/dev/zero", dir.join("endless.toml")).unwrap();
+    let cases: [&[&str]; 4] = [
+        &["simulate", "--case", "/dev/zero", "--out", "res"],
+        &["simulate", "--case", "profiled.toml", "--out", "res"],
+        &[
+            "sweep",
+            "--speed",
+            "120",
+            "--space",
+            "endless.toml",
+            "--out",
+            "res",
+        ],
+        &["validate", "--measured", "/dev/zero", "--out", "res"],
+    ];
+    for args in cases {
+        let o = rocs(args, &dir);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("MiB, the most rocs reads from such a file"),
+            "{args:?}: {stderr}"
+        );
+        assert!(!dir.join("res").exists(), "{args:?}: wrote outputs");
+    }
+}

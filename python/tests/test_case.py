@@ -79,6 +79,17 @@ def test_update_is_all_or_nothing():
     assert c.to_toml() == before
 
 
+def test_a_dict_value_merges_into_its_table():
+    # It replaced the whole table, and the case then failed for the keys the dict left out.
+    c = rocs.Case.reference()
+    c.update({"rail": {"bending_stiffness": 3.0e5}, "pantograph.masses[0]": 9.0})
+    assert c["rail.bending_stiffness"] == 3.0e5
+    assert c["rail.beam"] == "timoshenko"
+    assert c["pantograph.masses"] == [9.0, 6.15, 15.3]
+    with pytest.raises(rocs.CaseError, match="rail.stiffnes"):
+        c.set("rail", {"stiffnes": 1.0})
+
+
 @pytest.mark.parametrize(
     "path, value, cli_value",
     [
@@ -120,6 +131,13 @@ def test_file_errors_have_the_cli_message(cli, tmp_path):
 def test_unsupported_values_are_type_errors():
     with pytest.raises(TypeError, match="object"):
         rocs.Case.reference().set("rail.bending_stiffness", object())
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/dev/zero"), reason="needs /dev/zero")
+def test_an_endless_case_file_is_a_case_error_not_a_full_memory():
+    # It was read to its end: /dev/zero filled the memory.
+    with pytest.raises(rocs.CaseError, match="MiB, the most rocs reads from such a file"):
+        rocs.Case.from_file("/dev/zero")
 
 
 def test_deep_or_self_referential_values_are_case_errors_not_a_crash():

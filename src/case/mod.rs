@@ -692,12 +692,16 @@ impl CaseTree {
         merge_into(&mut self.table, reference_table(), user, "", source_name)
     }
 
-    /// The reference case with the file at `path` merged in.
+    /// The reference case with the file at `path` merged in (at most
+    /// [`crate::fsio::MAX_CASE_FILE_BYTES`] read).
     pub fn from_file(path: &std::path::Path) -> Result<Self, CaseError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::fsio::read_text_capped(path, crate::fsio::MAX_CASE_FILE_BYTES).map_err(|e| {
+                CaseError::Io {
+                    path: path.display().to_string(),
+                    message: e.to_string(),
+                }
+            })?;
         let mut tree = Self::reference();
         tree.merge_toml(&text, &path.display().to_string())?;
         tree.base_dir = path.parent().map(std::path::Path::to_path_buf);
@@ -769,8 +773,18 @@ impl CaseTree {
                             allowed_keys(reference_node.unwrap_or(reference), &prefix),
                         )
                     })?;
-                let v = coerce(&full, &reference_value, value)?;
-                node.insert(k.clone(), v);
+                match (node.get_mut(k), value, &reference_value) {
+                    // A table merges in, as a case file's table does: the keys it leaves
+                    // out keep their values (it replaced the whole table, which then
+                    // failed for the keys it lacked).
+                    (Some(Value::Table(base)), Value::Table(user), Value::Table(r)) => {
+                        merge_into(base, r, user, &format!("{full}."), "--set")?
+                    }
+                    (_, value, reference_value) => {
+                        let v = coerce(&full, reference_value, value)?;
+                        node.insert(k.clone(), v);
+                    }
+                }
             }
             Segment::Index(i) => {
                 let Some(Segment::Key(k)) = parents.last() else {
@@ -1713,6 +1727,33 @@ mod tests {
                 "{text}"
             );
         }
+    }
+
+    #[test]
+    fn a_table_value_merges_into_its_table_as_in_a_case_file() {
+        // `Case.update({"rail": {...}})` from Python, or `--set 'rail={...}'`: it replaced the
+        // whole table, and the case then failed for the keys the table left out.
+        let reference = CaseTree::reference();
+        let mut tree = reference.clone();
+        tree.set_assignment("rail={ bending_stiffness = 3.0e5 }")
+            .unwrap();
+        assert_eq!(
+            tree.get("rail.bending_stiffness"),
+            Some(&Value::Float(3.0e5))
+        );
+        assert_eq!(tree.get("rail.beam"), reference.get("rail.beam"));
+        assert!(tree.build().is_ok());
+        // The same result as the case file's table.
+        let mut file = CaseTree::reference();
+        file.merge_toml("[rail]\nbending_stiffness = 3.0e5\n", "t.toml")
+            .unwrap();
+        assert_eq!(tree.to_toml_string(), file.to_toml_string());
+        // An unknown key inside names its full path.
+        let err = tree
+            .set_assignment("rail={ stiffnes = 1.0 }")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("rail.stiffnes"), "{err}");
     }
 
     #[test]

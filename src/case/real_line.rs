@@ -397,11 +397,13 @@ fn read_profile(
         None => std::path::PathBuf::from(name),
     };
     let bad = |what: String| CaseError::range(FIELD, format!("{name:?}"), &what);
+    let bytes = std::fs::File::open(&path)
+        .and_then(|file| crate::fsio::read_capped(file, crate::fsio::MAX_MEASURED_FILE_BYTES))
+        .map_err(|e| bad(format!("cannot read {}: {e}", path.display())))?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_path(&path)
-        .map_err(|e| bad(format!("cannot read {}: {e}", path.display())))?;
+        .from_reader(&bytes[..]);
     let (mut xs, mut hs) = (Vec::new(), Vec::new());
     for (row, record) in reader.records().enumerate() {
         let line_no = row + 2;

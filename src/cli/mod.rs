@@ -107,12 +107,13 @@ impl UsageError {
 pub fn space(name_or_file: &str, tree: &CaseTree) -> Result<rocs::study::space::Space> {
     let path = std::path::Path::new(name_or_file);
     Ok(if path.extension().is_some_and(|e| e == "toml") {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            UsageError(format!(
-                "--space {}: cannot read the file: {e}",
-                path.display()
-            ))
-        })?;
+        let text =
+            rocs::fsio::read_text_capped(path, rocs::fsio::MAX_CASE_FILE_BYTES).map_err(|e| {
+                UsageError(format!(
+                    "--space {}: cannot read the file: {e}",
+                    path.display()
+                ))
+            })?;
         rocs::study::space::Space::from_toml(&text, name_or_file, tree)?
     } else {
         rocs::study::space::Space::builtin(name_or_file, tree)?
