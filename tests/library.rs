@@ -96,6 +96,18 @@ fn a_bad_confidence_level_is_rejected_before_any_simulation() {
     spec.conf_level = 0.95;
     spec.resamples = 0;
     assert!(sobol_study::validate(&spec).unwrap_err().is_input_error());
+    // One base sample: unscrambled, its A and B rows are both the origin, every run the same,
+    // and the output was reported constant over the space.
+    spec.resamples = 50;
+    spec.base_samples = 1;
+    let err = sobol_study::validate(&spec).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "`base samples` = 1: must be at least 2 (a power of two)"
+    );
+    assert!(err.is_input_error());
+    spec.base_samples = 2;
+    assert!(sobol_study::validate(&spec).is_ok());
 }
 
 #[test]

@@ -72,6 +72,10 @@ def test_study_input_errors():
         rocs.sobol("paper14")
     with pytest.raises(rocs.StudyError):
         rocs.sobol(SPACE, samples=0)
+    # The design is built whole before the first run: 2^24 base samples of paper13 would be
+    # 26 GB, refused at once with the cap instead of failing an allocation minutes later.
+    with pytest.raises(rocs.StudyError, match=r"1\.\.=1376592 .*2\^28 values"):
+        rocs.sobol("paper13", samples=2**24)
     with pytest.raises(rocs.StudyError, match="sigma"):
         rocs.sobol(SPACE, samples=4, outputs=["sigma"])
     with pytest.raises(rocs.StudyError, match="method"):

@@ -154,6 +154,16 @@ impl Study {
                         "in 2..=1000000",
                     ));
                 }
+                // One base sample is one A and one B row: no variance to share out, and
+                // unscrambled both rows are the origin, so every run was the same and the
+                // output was reported constant over the space, which it need not be.
+                if s.base_samples < 2 {
+                    return Err(setting(
+                        "base samples",
+                        s.base_samples,
+                        "at least 2 (a power of two)",
+                    ));
+                }
                 let scramble = s.scramble_seed.map_or(Scramble::None, Scramble::Seeded);
                 let design = sensitivity::sample(
                     s.space.dimension(),

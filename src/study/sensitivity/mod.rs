@@ -64,9 +64,12 @@ pub enum SobolError {
         max: usize,
     },
     /// Occurs when the number of base samples `N` is 0, above
-    /// [`MAX_BASE_SAMPLES`], or the design would have more rows than fit in
-    /// memory addressing (`N·(2D+2)·D` overflows `usize`).
-    #[error("base sample count {base_samples} is out of range: must be in 1..={max}")]
+    /// [`MAX_BASE_SAMPLES`], or the design would have more than
+    /// [`saltelli::MAX_DESIGN_VALUES`] values (`N·(D+2)·D`, or `N·(2D+2)·D` with second order).
+    #[error(
+        "base sample count {base_samples} is out of range: must be in 1..={max} (for this \
+         dimension the design, N x rows x D values, must stay within 2^28 values, 2 GiB)"
+    )]
     InvalidBaseSamples {
         /// The requested number of base samples.
         base_samples: usize,

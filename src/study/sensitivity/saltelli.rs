@@ -57,6 +57,12 @@ pub const MAX_DIMENSION: usize = 500;
 /// memory for any realistic dimension anyway.
 pub const MAX_BASE_SAMPLES: usize = 1 << 24;
 
+/// Largest design, in values (`N · rows per base sample · D`): 2^28, 2 GiB of `f64`. The
+/// design is built whole in memory before the first run, so without this cap a large `N`
+/// (2^24 with D = 13: 26 GB) was an allocation failure after minutes of generating points,
+/// not an error up front. With D = 13 it allows N ≤ 1 376 592, 20 million runs.
+pub const MAX_DESIGN_VALUES: usize = 1 << 28;
+
 /// Bits of resolution of the generated points (an `f64` significand).
 const RESOLUTION: usize = 53;
 
@@ -173,10 +179,11 @@ fn check_dimension(dimension: usize) -> Result<(), SobolError> {
     Ok(())
 }
 
-/// Largest `N` such that `N·rows·D` values are addressable (and ≤ the cap).
+/// Largest `N` whose design has at most [`MAX_DESIGN_VALUES`] values (and ≤
+/// [`MAX_BASE_SAMPLES`]).
 fn max_base_samples(dimension: usize, second_order: bool) -> usize {
     let per = rows_per_base_sample(dimension, second_order).saturating_mul(dimension);
-    MAX_BASE_SAMPLES.min(usize::MAX / per.max(1))
+    MAX_BASE_SAMPLES.min(MAX_DESIGN_VALUES / per.max(1))
 }
 
 /// Warning text when `n` is not a power of two, as SciPy/SALib warn
@@ -502,6 +509,16 @@ mod tests {
         assert!(matches!(
             sample(3, MAX_BASE_SAMPLES + 1, false, Scramble::None),
             Err(SobolError::InvalidBaseSamples { .. })
+        ));
+        // The design's size cap: D = 13 (the paper's space) has D + 2 = 15 rows per base
+        // sample of 13 values, so N <= floor(2^28 / 195) = 1 376 592; refused before any point
+        // is generated (2^24 would be 26 GB).
+        assert!(matches!(
+            sample(13, 1 << 24, false, Scramble::None),
+            Err(SobolError::InvalidBaseSamples {
+                base_samples: 16_777_216,
+                max: 1_376_592
+            })
         ));
         assert!(matches!(
             sobol_sequence(1001, 8, Scramble::None),
