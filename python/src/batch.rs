@@ -59,12 +59,7 @@ where
     T: Send,
     F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync,
 {
-    let max = crate::convert::MAX_THREADS as usize;
-    if let Some(n) = threads.filter(|n| !(1..=max).contains(n)) {
-        return Err(PyValueError::new_err(format!(
-            "threads = {n}: must be in 1..={max} (or None for all cores)"
-        )));
-    }
+    // `threads` comes from `convert::threads`, which checked it against 1..=MAX_THREADS.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -440,12 +435,33 @@ pub fn simulate_many<'py>(
     statistics_matrix(py, &summaries, &Quantity::ALL)
 }
 
+/// The entry `key` of a SALib problem dict, `None` when absent; a value of another type is a
+/// study error naming the key and what it must be (pyo3's own message named neither).
+pub fn problem_item<'py, T>(
+    problem: &Bound<'py, PyDict>,
+    key: &str,
+    expected: &str,
+) -> PyResult<Option<T>>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+{
+    problem
+        .get_item(key)?
+        .map(|v| {
+            v.extract().map_err(|_| {
+                errors::study(format!(
+                    "problem: `{key}` = {}: must be {expected}",
+                    crate::convert::shown(&v)
+                ))
+            })
+        })
+        .transpose()
+}
+
 /// The parameter paths of a SALib problem dict.
 pub fn problem_paths(problem: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
-    let item = |key: &str| problem.get_item(key);
-    let names: Vec<String> = item("names")?
-        .ok_or_else(|| errors::study("problem: no `names` (SALib's list of parameter names)"))?
-        .extract()?;
+    let names: Vec<String> = problem_item(problem, "names", "a list of parameter names")?
+        .ok_or_else(|| errors::study("problem: no `names` (SALib's list of parameter names)"))?;
     let check_len = |key: &str, n: usize| {
         if n == names.len() {
             Ok(())
@@ -456,20 +472,27 @@ pub fn problem_paths(problem: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
             )))
         }
     };
-    if let Some(n) = item("num_vars")? {
-        check_len("num_vars", n.extract()?)?;
+    if let Some(n) = problem_item::<usize>(problem, "num_vars", "an integer, the number of names")?
+    {
+        if n != names.len() {
+            return Err(errors::study(format!(
+                "problem: `num_vars` = {n}, but there are {} names",
+                names.len()
+            )));
+        }
     }
-    if let Some(b) = item("bounds")? {
+    if let Some(b) = problem.get_item("bounds")? {
         check_len("bounds", b.len()?)?;
     }
-    Ok(match item("paths")? {
-        Some(p) => {
-            let paths: Vec<String> = p.extract()?;
-            check_len("paths", paths.len())?;
-            paths
-        }
-        None => names.iter().map(|n| resolve(n)).collect(),
-    })
+    Ok(
+        match problem_item::<Vec<String>>(problem, "paths", "a list of case paths")? {
+            Some(paths) => {
+                check_len("paths", paths.len())?;
+                paths
+            }
+            None => names.iter().map(|n| resolve(n)).collect(),
+        },
+    )
 }
 
 fn quantity(name: &Bound<'_, PyAny>) -> PyResult<Quantity> {

@@ -18,7 +18,7 @@ pub fn to_toml(value: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
 }
 
 /// `str(value)`, or a placeholder when Python refuses (an int of more than 4300 digits).
-fn shown(value: &Bound<'_, PyAny>) -> String {
+pub fn shown(value: &Bound<'_, PyAny>) -> String {
     value
         .str()
         .map(|s| s.to_string())
@@ -110,10 +110,7 @@ pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     value.extract().map_err(|_| {
         PyTypeError::new_err(format!(
             "{name}: expected a number, got {}",
-            value
-                .get_type()
-                .name()
-                .map_or("?".into(), |n| n.to_string())
+            type_name(value)
         ))
     })
 }
@@ -148,23 +145,31 @@ pub fn count(value: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> PyResult
         return Err(PyTypeError::new_err(format!(
             "{name} = {}: expected an integer, got {}",
             shown(value),
-            value
-                .get_type()
-                .name()
-                .map_or("?".into(), |n| n.to_string())
+            type_name(value)
         )));
     }
     match value.extract::<u64>() {
         Ok(n) if (lo..=hi).contains(&n) => Ok(Some(n)),
-        _ if hi == u64::MAX => Err(PyValueError::new_err(format!(
-            "{name} = {}: must be an integer in {lo}..=2^64-1",
-            shown(value)
-        ))),
-        _ => Err(PyValueError::new_err(format!(
-            "{name} = {}: must be an integer in {lo}..={hi}",
-            shown(value)
-        ))),
+        _ => {
+            let hi = if hi == u64::MAX {
+                "2^64-1".to_string()
+            } else {
+                hi.to_string()
+            };
+            Err(PyValueError::new_err(format!(
+                "{name} = {}: must be an integer in {lo}..={hi}",
+                shown(value)
+            )))
+        }
     }
+}
+
+/// The name of `value`'s type, for messages.
+fn type_name(value: &Bound<'_, PyAny>) -> String {
+    value
+        .get_type()
+        .name()
+        .map_or("?".into(), |n| n.to_string())
 }
 
 /// A TOML value as a Python object (tables become dicts, arrays lists).

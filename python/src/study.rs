@@ -106,14 +106,16 @@ pub fn space_from(space: &Bound<'_, PyAny>, tree: &CaseTree) -> PyResult<Space> 
             "space: expected \"paper13\", \"paper5\", space-file TOML text or a SALib problem dict",
         )
     })?;
+    use crate::batch::problem_item;
     let paths = crate::batch::problem_paths(problem)?;
     let names: Vec<String> = problem.get_item("names")?.expect("checked").extract()?;
-    let bounds: Vec<Vec<f64>> = problem
-        .get_item("bounds")?
-        .ok_or_else(|| errors::study("problem: no `bounds`"))?
-        .extract()?;
-    if let Some(dists) = problem.get_item("dists")? {
-        let dists: Vec<String> = dists.extract()?;
+    let bounds: Vec<Vec<f64>> = problem_item(
+        problem,
+        "bounds",
+        "a list of [lower, upper] pairs of numbers",
+    )?
+    .ok_or_else(|| errors::study("problem: no `bounds`"))?;
+    if let Some(dists) = problem_item::<Vec<String>>(problem, "dists", "a list of law names")? {
         if dists.iter().any(|d| d != "unif") {
             return Err(errors::study(
                 "problem: only uniform (`unif`) parameters; give a space TOML for other laws",

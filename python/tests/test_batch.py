@@ -86,8 +86,19 @@ def test_batch_input_errors_come_before_any_run():
     with pytest.raises(ValueError, match="threads"):
         rocs.simulate_many([ref], 120, threads=0)
     problem = {"num_vars": 2, "names": ["EI"], "bounds": [[1, 2]]}
-    with pytest.raises(rocs.StudyError, match="num_vars"):
+    with pytest.raises(rocs.StudyError, match=r"`num_vars` = 2, but there are 1 names"):
         rocs.evaluate(problem, [[2.0e5]])
+    # Entries of the wrong type name the entry (pyo3's message named neither key nor value).
+    for key, value, expected in [
+        ("num_vars", "one", "an integer"),
+        ("names", "EI", "a list of parameter names"),
+        ("paths", [1], "a list of case paths"),
+    ]:
+        problem = {"names": ["EI"], "bounds": [[1, 2]], key: value}
+        with pytest.raises(rocs.StudyError, match=f"problem: `{key}` = .*: must be {expected}"):
+            rocs.evaluate(problem, [[2.0e5]])
+    with pytest.raises(rocs.StudyError, match=r"`bounds` = \[\['a', 'b'\]\]: must be a list of"):
+        rocs.sweep({"names": ["EI"], "bounds": [["a", "b"]]})
     with pytest.raises(rocs.StudyError, match="output"):
         rocs.evaluate({"names": ["EI"]}, [[2.0e5]], output="sigma")
     with pytest.raises(rocs.StudyError, match="names"):
