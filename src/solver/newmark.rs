@@ -71,6 +71,11 @@ impl NewmarkSettings {
         self.gamma
     }
 
+    /// Newmark β.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+
     fn coefficients(&self) -> [f64; 6] {
         let (dt, g, b) = (self.time_step, self.gamma, self.beta);
         [
