@@ -33,7 +33,7 @@
 
 use rayon::prelude::*;
 use rocs::case::{Case, CaseTree};
-use rocs::signal::{force_statistics_ddof, ForceStatistics, LowPass};
+use rocs::signal::ForceStatistics;
 use rocs::solver::interaction::Interaction;
 use rocs::solver::newmark::{NewmarkSettings, NewmarkSystem};
 use std::time::Instant;
@@ -413,23 +413,11 @@ fn modal_run(
     (position, force)
 }
 
+/// The statistics of a run's force record, evaluated as rocs's runs are.
 fn statistics(case: &Case, dt: f64, position: &[f64], force: &[f64]) -> ForceStatistics {
-    let filter = LowPass::butterworth(
-        case.evaluation.filter_order,
-        case.evaluation.filter_cutoff,
-        1.0 / dt,
-    )
-    .expect("filter");
-    let filtered = filter.filtfilt(force).expect("filtered");
-    let window = case.evaluation_window();
-    let start = position.partition_point(|&x| x < window.0);
-    let end = position.partition_point(|&x| x < window.1);
-    force_statistics_ddof(
-        &filtered[start..end],
-        &force[start..end],
-        case.evaluation.std_ddof,
-    )
-    .expect("statistics")
+    rocs::simulation::evaluate_force(case, dt, position, force)
+        .expect("statistics")
+        .2
 }
 
 /// rocs's Newmark run of `case`, its statistics computed as the modal run's are.

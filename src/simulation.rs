@@ -130,6 +130,33 @@ fn evaluation_filter(
     )
 }
 
+/// The evaluation of one pantograph's force record, `force` \[N\] at `position` \[m\],
+/// samples `time_step` \[s\] apart: filtered as `case.evaluation` says, then windowed to the
+/// evaluation window. Returns the filtered force, the window's range of samples and the
+/// statistics. Every run's summary is computed with it, and so are the feasibility examples'
+/// other integrators and rail models, so that they are compared on the same evaluation.
+pub fn evaluate_force(
+    case: &Case,
+    time_step: f64,
+    position: &[f64],
+    force: &[f64],
+) -> Result<(Vec<f64>, std::ops::Range<usize>, ForceStatistics), SimulationError> {
+    let filter = evaluation_filter(case, time_step)?;
+    let filtered = match case.evaluation.filter {
+        FilterKind::ZeroPhase => filter.filtfilt(force)?,
+        FilterKind::Causal => filter.causal(force)?,
+    };
+    let window_m = case.evaluation_window();
+    let start = position.partition_point(|&x| x < window_m.0);
+    let end = position.partition_point(|&x| x < window_m.1);
+    let statistics = force_statistics_ddof(
+        &filtered[start..end],
+        &force[start..end],
+        case.evaluation.std_ddof,
+    )?;
+    Ok((filtered, start..end, statistics))
+}
+
 /// Filter and statistics of a run's history.
 fn finish(
     case: &Case,
@@ -138,22 +165,8 @@ fn finish(
     settings: NewmarkSettings,
     speed_kmh: f64,
 ) -> Result<Run, SimulationError> {
-    let window_m = case.evaluation_window();
-    let filter = evaluation_filter(case, settings.time_step())?;
-    // Filter, window and statistics of one pantograph's force record.
-    let evaluate = |position: &[f64], force: &[f64]| -> Result<_, SimulationError> {
-        let filtered = match case.evaluation.filter {
-            FilterKind::ZeroPhase => filter.filtfilt(force)?,
-            FilterKind::Causal => filter.causal(force)?,
-        };
-        let start = position.partition_point(|&x| x < window_m.0);
-        let end = position.partition_point(|&x| x < window_m.1);
-        let statistics = force_statistics_ddof(
-            &filtered[start..end],
-            &force[start..end],
-            case.evaluation.std_ddof,
-        )?;
-        Ok((filtered, start..end, statistics))
+    let evaluate = |position: &[f64], force: &[f64]| {
+        evaluate_force(case, settings.time_step(), position, force)
     };
     let (filtered_force, window, statistics) = evaluate(&history.position, &history.contact_force)?;
     let mut pantographs = Vec::new();
