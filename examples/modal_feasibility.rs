@@ -355,7 +355,9 @@ fn modal_run(
     force.push(law.static_force);
     let rough = !it.irregularity.is_none();
     for step in 1..=n_steps {
-        let x = (col.start + speed * step as f64 * dt).min(length);
+        // As rocs computes it (`speed * t`, t = step · Δt): at 150 km/h a sample falls on the
+        // window's edge, and `(speed · step) · Δt` put it on the other side.
+        let x = (col.start + speed * (step as f64 * dt)).min(length);
         let (eqs, w) = it.rail.interpolation(x);
         let (el, _) = it.rail.mesh.locate(x);
         // φᵢ(x) and the predictor of every mode.
