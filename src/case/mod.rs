@@ -232,6 +232,29 @@ impl Irregularity {
         self.wear_depth == 0.0 && self.harmonics.is_empty() && self.profile.is_none()
     }
 
+    /// The wavelengths \[m\] of the wear (when it has a depth) and of the harmonics (with an
+    /// amplitude), each with its case field.
+    pub fn wavelengths(&self) -> Vec<(String, f64)> {
+        let wear = (self.wear_depth != 0.0).then(|| {
+            (
+                "irregularity.wear_wavelength".to_string(),
+                self.wear_wavelength,
+            )
+        });
+        let harmonics = self
+            .harmonics
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| h.0 != 0.0)
+            .map(|(i, &(_, wavelength, _))| {
+                (
+                    format!("irregularity.harmonics[{i}].wavelength"),
+                    wavelength,
+                )
+            });
+        wear.into_iter().chain(harmonics).collect()
+    }
+
     /// `r(x)` \[m\].
     pub fn height(&self, x: f64) -> f64 {
         use std::f64::consts::TAU;
@@ -306,6 +329,19 @@ pub struct Pantograph {
     pub static_force_reference: ForceReference,
     /// Distance behind the first pantograph of the train \[m\] (0 for the first).
     pub distance: f64,
+}
+
+/// Fewest steps of travel over the shortest wavelength of the contact surface's wear and
+/// harmonics (a measured profile is not checked: see docs/model.md, "Contact-surface
+/// irregularity"). Ten samples per period keep the wave's frequency `v/λ` at a fifth of the
+/// sampling's Nyquist limit, far from aliasing.
+pub const MIN_STEPS_PER_WAVELENGTH: f64 = 10.0;
+
+/// `x > 0` to three significant digits, rounded by `round` (`f64::floor`, `f64::ceil`): a
+/// limit in a message that, taken as given, is on the right side of it.
+fn three_digits(x: f64, round: fn(f64) -> f64) -> f64 {
+    let scale = 10f64.powf(x.log10().floor() - 2.0);
+    round(x / scale) * scale
 }
 
 /// The key of the time step, which takes a number or `"auto"`.
@@ -1285,6 +1321,32 @@ converged up to 250 km/h; docs/model.md, \"Discretisation\")"
                 ),
             });
         }
+        // A surface wave shorter than a few steps of travel is sampled too coarsely: it
+        // aliases to a long wave (a 16.8 mm wave at 120 km/h, 2 kHz, ran as a 2.1 m one)
+        // whose force enters the filter's band. Refused, with the step that resolves it.
+        let step_m = v / 3.6 * step;
+        for (field, wavelength) in irregularity.wavelengths() {
+            // (1 − 1e-9): ten steps exactly pass whichever way the product rounds.
+            if wavelength < MIN_STEPS_PER_WAVELENGTH * step_m * (1.0 - 1e-9) {
+                return Err(CaseError::range(
+                    field,
+                    wavelength,
+                    &format!(
+                        "too short for the time step {} s{} at {} km/h: a wave must span at \
+least {MIN_STEPS_PER_WAVELENGTH} steps of travel, {} m (shorter ones alias into the filter's band); \
+a time step of at most {} s resolves it",
+                        number(step),
+                        if time_step == TimeStep::Auto { " (auto)" } else { "" },
+                        number(v),
+                        number(three_digits(MIN_STEPS_PER_WAVELENGTH * step_m, f64::ceil)),
+                        number(three_digits(
+                            wavelength / (MIN_STEPS_PER_WAVELENGTH * v / 3.6),
+                            f64::floor
+                        )),
+                    ),
+                ));
+            }
+        }
         let time_step = step;
         let samples = window / (v / 3.6 * time_step);
         if samples < 100.0 {
@@ -1708,6 +1770,60 @@ mod tests {
                 other => panic!("{set}: expected out of range, got {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn a_wave_shorter_than_ten_steps_of_travel_is_refused_with_the_step_that_resolves_it() {
+        // The CLI audit of session 14: a 16.8 mm harmonic at 120 km/h (2 kHz; auto step 0.5 ms,
+        // 16.7 mm of travel) ran as a 2.1 m wave, σ 41.6 N against 15.6 N without it.
+        let build = |sets: &[&str]| {
+            let mut t = CaseTree::reference();
+            t.set_assignment("simulation.speeds_kmh=[120]").unwrap();
+            for s in sets {
+                t.set_assignment(s).unwrap();
+            }
+            t.build()
+        };
+        let step_m = 120.0 / 3.6 * 5e-4;
+        for (set, field) in [
+            (
+                "irregularity.harmonics=[{ amplitude = 1e-3, wavelength = 0.0168 }]",
+                "irregularity.harmonics[0].wavelength",
+            ),
+            (
+                "irregularity.wear_depth=2e-3; irregularity.wear_wavelength=0.0168",
+                "irregularity.wear_wavelength",
+            ),
+        ] {
+            let sets: Vec<&str> = set.split("; ").collect();
+            match build(&sets) {
+                Err(CaseError::OutOfRange {
+                    field: f, allowed, ..
+                }) => {
+                    assert_eq!(f, field);
+                    assert!(allowed.contains("alias"), "{allowed}");
+                    // The step it names, 0.0168 / (10 · 33.3 m/s) = 5.04e-5 s, is accepted.
+                    let dt = three_digits(0.0168 / (10.0 * 120.0 / 3.6), f64::floor);
+                    assert!(allowed.contains(&number(dt)), "{allowed}");
+                    assert!(allowed.contains(" 0.167 m "), "{allowed}");
+                    let fixed = format!("simulation.time_step={dt}");
+                    let mut with_step = sets.clone();
+                    with_step.push(&fixed);
+                    assert!(build(&with_step).is_ok());
+                }
+                other => panic!("{set}: expected out of range, got {other:?}"),
+            }
+        }
+        // Ten steps of travel exactly is enough; no wear depth, or a zero amplitude, no wave.
+        let ok = format!(
+            "irregularity.harmonics=[{{ amplitude = 1e-3, wavelength = {} }}]",
+            10.0 * step_m
+        );
+        assert!(build(&[&ok]).is_ok());
+        assert!(build(&["irregularity.wear_wavelength=0.0168"]).is_ok());
+        assert!(
+            build(&["irregularity.harmonics=[{ amplitude = 0.0, wavelength = 0.0168 }]"]).is_ok()
+        );
     }
 
     #[test]
