@@ -69,6 +69,13 @@ pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
 /// for `dir`, and that none of `files` exists as a folder, which a file cannot replace.
 pub fn check_output_files(dir: &Path, files: &[PathBuf]) -> Result<(), OutputFolderError> {
     check_output_folder(dir)?;
+    check_output_file(files)
+}
+
+/// Checks, writing nothing, that none of `files` exists as a folder (through a symbolic link
+/// too), which a file cannot replace. A device or a pipe is written through
+/// ([`write_atomic_with`]).
+pub fn check_output_file(files: &[PathBuf]) -> Result<(), OutputFolderError> {
     match files.iter().find(|f| f.is_dir()) {
         Some(f) => Err(OutputFolderError::FolderInTheWay(f.clone())),
         None => Ok(()),
@@ -113,6 +120,11 @@ pub fn write_atomic_with<E>(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), E>,
 ) -> Result<(), WriteWithError<E>> {
+    let (target, replaceable) = resolve_target(path).map_err(WriteWithError::Io)?;
+    if !replaceable {
+        return write_through(&target, write);
+    }
+    let path = target.as_path();
     let dir = parent_dir(path);
     create_dir_durable(dir).map_err(WriteWithError::Io)?;
     // Cleaning is a courtesy: a directory we cannot list must not stop the write.
@@ -171,6 +183,63 @@ pub fn read_text_capped(path: &Path, limit: u64) -> std::io::Result<String> {
             format!("not UTF-8 text ({e})"),
         )
     })
+}
+
+/// Where a write to `path` goes, and whether the atomic rename may replace it there: a
+/// symbolic link's target (the link stays a link; the rename replaced the link itself), `true`
+/// for a regular file or nothing yet, `false` for a device or a pipe, which is written through
+/// (the rename replaced `/dev/full` with a regular file when run as root). A folder is an error.
+fn resolve_target(path: &Path) -> std::io::Result<(PathBuf, bool)> {
+    use std::io::ErrorKind::NotFound;
+    let link = match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == NotFound => return Ok((path.to_path_buf(), true)),
+        Err(e) => return Err(e),
+        Ok(m) => m.file_type().is_symlink(),
+    };
+    let target = if !link {
+        path.to_path_buf()
+    } else {
+        match std::fs::canonicalize(path) {
+            Ok(t) => t,
+            // A dangling link: create its target (one level, relative to the link's folder).
+            Err(_) => parent_dir(path).join(std::fs::read_link(path)?),
+        }
+    };
+    match std::fs::metadata(&target) {
+        Err(e) if e.kind() == NotFound => Ok((target, true)),
+        Err(e) => Err(e),
+        Ok(m) if m.is_file() => Ok((target, true)),
+        Ok(m) if m.is_dir() => Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{}: is a folder, not a file", path.display()),
+        )),
+        Ok(_) => Ok((target, false)),
+    }
+}
+
+/// [`write_atomic_with`] into a device or a pipe: the encoder writes a temporary file in the
+/// system's temporary folder, which is then copied into `target` and removed.
+fn write_through<E>(
+    target: &Path,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), WriteWithError<E>> {
+    let name = target.file_name().unwrap_or(std::ffi::OsStr::new("out"));
+    let tmp = std::env::temp_dir().join(format!(
+        "{TMP_PREFIX}{}~{}",
+        std::process::id(),
+        name.to_string_lossy()
+    ));
+    let result = write(&tmp).map_err(WriteWithError::Write).and_then(|()| {
+        (|| {
+            let mut from = std::fs::File::open(&tmp)?;
+            let mut to = std::fs::OpenOptions::new().write(true).open(target)?;
+            std::io::copy(&mut from, &mut to)?;
+            to.flush()
+        })()
+        .map_err(WriteWithError::Io)
+    });
+    let _ = std::fs::remove_file(&tmp);
+    result
 }
 
 /// The directory holding `path` (`.` for a bare file name).
@@ -332,6 +401,53 @@ mod tests {
             "{name}"
         );
         assert!(name.contains(&format!("~{}~", std::process::id())));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn writes_go_through_links_and_into_pipes_never_replacing_them() {
+        use std::os::unix::fs::{symlink, FileTypeExt};
+        // The CLI audit of session 14: `--json /dev/full` as root replaced the device with a
+        // regular file, and `--json link.json` the link with a file, its target unchanged.
+        let dir = scratch("links");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("real.txt"), b"old").unwrap();
+        symlink("real.txt", dir.join("link.json")).unwrap();
+        write_atomic(&dir.join("link.json"), b"new").unwrap();
+        assert!(std::fs::symlink_metadata(dir.join("link.json"))
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(std::fs::read(dir.join("real.txt")).unwrap(), b"new");
+        // A dangling link: its target is created.
+        symlink("missing.txt", dir.join("dangling.json")).unwrap();
+        write_atomic(&dir.join("dangling.json"), b"made").unwrap();
+        assert_eq!(std::fs::read(dir.join("missing.txt")).unwrap(), b"made");
+        // A pipe is written into (an encoder's file too), and stays a pipe.
+        let fifo = dir.join("pipe.json");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let reader = {
+                let fifo = fifo.clone();
+                std::thread::spawn(move || std::fs::read(fifo).unwrap())
+            };
+            write_atomic_with(&fifo, |tmp| std::fs::write(tmp, b"through")).unwrap();
+            assert_eq!(reader.join().unwrap(), b"through");
+            let kind = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+            assert!(kind.is_fifo());
+        }
+        // A folder is an error, and stays a folder.
+        std::fs::create_dir(dir.join("sub.json")).unwrap();
+        let err = write_atomic(&dir.join("sub.json"), b"x").unwrap_err();
+        assert!(err.to_string().contains("is a folder"), "{err}");
+        assert!(dir.join("sub.json").is_dir());
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .filter(|n| n.to_string_lossy().starts_with(TMP_PREFIX))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
