@@ -89,7 +89,9 @@ pub fn write(dir: &Path, result: &SweepResult) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// σ at the bounds and the nominal, and where σ is largest, per parameter and speed.
+/// σ at the bounds and the nominal, and where σ is largest, per parameter and speed; `-` for
+/// the nominal when no point of the sweep is at it (an even number of steps, a range not
+/// centred on it).
 pub fn table(result: &SweepResult) -> Table {
     let mut t = Table::new(&[
         "parameter",
@@ -102,8 +104,8 @@ pub fn table(result: &SweepResult) -> Table {
     for p in &result.parameters {
         for &v in &result.speeds_kmh {
             let c = result.curve(&p.name, v, Quantity::Std);
-            let (Some(first), Some(last), Some(nominal), Some(worst)) =
-                (c.points.first(), c.points.last(), c.nominal(), c.worst())
+            let (Some(first), Some(last), Some(worst)) =
+                (c.points.first(), c.points.last(), c.worst())
             else {
                 continue;
             };
@@ -111,7 +113,8 @@ pub fn table(result: &SweepResult) -> Table {
                 p.name.clone(),
                 speed_label(v),
                 format!("{:.2}", first.1),
-                format!("{:.2}", nominal.1),
+                // No point of the sweep at the nominal value: nothing to show.
+                c.nominal().map_or("-".into(), |n| format!("{:.2}", n.1)),
                 format!("{:.2}", last.1),
                 format!("{:+.1}", worst.0),
             ]);

@@ -54,12 +54,16 @@ pub struct Curve {
 }
 
 impl Curve {
-    /// The point nearest the nominal value.
+    /// The point at the nominal value (a change of 0 %, to rounding), when the sweep has one:
+    /// an odd number of steps over a range centred on the nominal. (It was the point nearest
+    /// the nominal, which with an even number of steps is another value's: the CLI audit of
+    /// session 14 read σ at −10 % as the nominal σ.)
     pub fn nominal(&self) -> Option<(f64, f64)> {
+        let scale = self.points.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
         self.points
             .iter()
             .copied()
-            .min_by(|a, b| a.0.abs().total_cmp(&b.0.abs()))
+            .find(|p| p.0.abs() <= 1e-9 * scale)
     }
     /// The point of the largest value.
     pub fn worst(&self) -> Option<(f64, f64)> {
@@ -148,4 +152,27 @@ pub fn run(
             .is_none()
             .then(|| SweepResult::from_records(&study, &records)),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Curve;
+
+    #[test]
+    fn the_nominal_is_the_point_at_zero_change_or_none() {
+        let curve = |points: &[(f64, f64)]| Curve {
+            points: points.to_vec(),
+        };
+        // Two steps over ±10 %: neither point is the nominal (the nearest one was taken).
+        assert_eq!(curve(&[(-10.0, 16.14), (10.0, 15.2)]).nominal(), None);
+        assert_eq!(
+            curve(&[(-10.0, 16.14), (-3.3, 13.1), (3.3, 14.0), (10.0, 15.2)]).nominal(),
+            None
+        );
+        // Three steps: the middle one, also when its change is rounding noise.
+        assert_eq!(
+            curve(&[(-10.0, 16.14), (1.7e-15, 15.59), (10.0, 15.2)]).nominal(),
+            Some((1.7e-15, 15.59))
+        );
+    }
 }
