@@ -106,7 +106,20 @@ fn a_bad_confidence_level_is_rejected_before_any_simulation() {
         "`base samples` = 1: must be at least 2 (a power of two)"
     );
     assert!(err.is_input_error());
+    // Two base samples unscrambled: every Sobol' dimension starts 0, 1/2, so the A and B
+    // values of each parameter are the same points and its indices would be 0 (the CLI audit
+    // of session 14). Scrambled, or with 16 samples here, they differ.
     spec.base_samples = 2;
+    let err = sobol_study::validate(&spec).unwrap_err().to_string();
+    assert!(
+        err.starts_with("`base samples` = 2: must be large enough that the A and B samples differ")
+            && err.contains("parameter `EI`"),
+        "{err}"
+    );
+    spec.scramble_seed = Some(7);
+    assert!(sobol_study::validate(&spec).is_ok());
+    spec.scramble_seed = None;
+    spec.base_samples = 16;
     assert!(sobol_study::validate(&spec).is_ok());
 }
 

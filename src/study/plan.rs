@@ -171,6 +171,30 @@ impl Study {
                     s.second_order,
                     scramble,
                 )?;
+                // A parameter whose A and B columns are the same points has indices of 0
+                // whatever its effect (f(A) = f(A_B)): small unscrambled designs, whose
+                // dimensions all start 0, 1/2 (the CLI audit of session 14: N = 2 called an
+                // influential parameter negligible).
+                let rows = design.rows_per_base_sample();
+                let same = |i: usize| {
+                    design
+                        .points
+                        .chunks(rows)
+                        .all(|block| block[0][i] == block[rows - 1][i])
+                };
+                if let Some(i) = (0..s.space.dimension()).find(|&i| same(i)) {
+                    return Err(setting(
+                        "base samples",
+                        s.base_samples,
+                        &format!(
+                            "large enough that the A and B samples differ: with N = {} \
+unscrambled, parameter `{}` has the same values in both, so its indices would be 0 whatever its \
+effect (give a larger N or a scramble seed)",
+                            s.base_samples,
+                            s.space.names()[i]
+                        ),
+                    ));
+                }
                 (design.points.clone(), Some(design))
             }
         };
