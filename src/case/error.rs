@@ -33,6 +33,17 @@ pub enum CaseError {
     /// Occurs when a `--set` argument is not of the form `key=value`.
     #[error("--set `{0}`: expected key=value, e.g. rail.bending_stiffness=1.89e5")]
     BadOverride(String),
+    /// Occurs when a case path is malformed or does not fit the case's structure.
+    #[error(
+        "`{path}` is not a case path: {reason} (a path is keys joined by `.`, with indices \
+`[0]`, `[1]`, … into lists, e.g. pantograph.masses[0])"
+    )]
+    BadPath {
+        /// The path given.
+        path: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// Occurs when a value is outside its allowed range.
     #[error("`{field}` = {value}: {allowed}")]
     OutOfRange {

@@ -530,25 +530,52 @@ enum Segment {
     Index(usize),
 }
 
+/// Checks that `path` is a well-formed case path (keys joined by `.`, canonical indices):
+/// [`CaseError::BadPath`] says what is wrong. Whether the case has the field is another matter.
+pub fn check_path(path: &str) -> Result<(), CaseError> {
+    parse_path(path).map(|_| ())
+}
+
 fn parse_path(path: &str) -> Result<Vec<Segment>, CaseError> {
-    let bad = || CaseError::BadOverride(path.to_string());
+    let bad = |reason: String| CaseError::BadPath {
+        path: path.to_string(),
+        reason,
+    };
     let mut out = Vec::new();
     for part in path.split('.') {
         let (key, mut rest) = match part.find('[') {
             Some(i) => (&part[..i], &part[i..]),
             None => (part, ""),
         };
-        if key.is_empty() || !key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(bad());
+        if key.is_empty() {
+            return Err(bad("an empty key".into()));
+        }
+        if !key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(bad(format!(
+                "`{key}` is not a key (ASCII letters, digits and `_`)"
+            )));
         }
         out.push(Segment::Key(key.to_string()));
         while !rest.is_empty() {
-            let close = rest.find(']').ok_or_else(bad)?;
-            let index = rest[1..close].parse().map_err(|_| bad())?;
+            let close = rest
+                .find(']')
+                .ok_or_else(|| bad("a `[` without its `]`".into()))?;
+            let text = &rest[1..close];
+            // Only the canonical spelling, so that one element has one path: `[00]` and `[+0]`
+            // were `[0]` too, and a space listing both varied one field twice (the CLI audit
+            // of session 14).
+            let canonical = !text.is_empty()
+                && text.bytes().all(|b| b.is_ascii_digit())
+                && (text == "0" || !text.starts_with('0'));
+            let index = text.parse().ok().filter(|_| canonical).ok_or_else(|| {
+                bad(format!(
+                    "`[{text}]` is not an index (0, 1, 2, …: digits, no sign, no leading zero)"
+                ))
+            })?;
             out.push(Segment::Index(index));
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(bad());
+                return Err(bad(format!("`{rest}` after `]`")));
             }
         }
     }
@@ -692,7 +719,18 @@ fn set_in_value(
                 allowed: "the keys of that table".into(),
             })?
         }
-        _ => return Err(CaseError::BadOverride(path.to_string())),
+        (Segment::Index(i), _) => {
+            return Err(CaseError::BadPath {
+                path: path.to_string(),
+                reason: format!("`[{i}]` indexes what is not a list"),
+            })
+        }
+        (Segment::Key(k), _) => {
+            return Err(CaseError::BadPath {
+                path: path.to_string(),
+                reason: format!("`{k}` names a key inside what is not a table"),
+            })
+        }
     };
     set_in_value(child, rest, value, path)
 }
@@ -773,7 +811,10 @@ impl CaseTree {
         // Walk the table keys; an index can only come last in the case format.
         for seg in parents {
             let Segment::Key(k) = seg else {
-                return Err(CaseError::BadOverride(path.to_string()));
+                return Err(CaseError::BadPath {
+                    path: path.to_string(),
+                    reason: "an index where a key belongs".into(),
+                });
             };
             let allowed = reference_node.map(|r| allowed_keys(r, &prefix));
             reference_node = reference_node
@@ -822,12 +863,11 @@ impl CaseTree {
                     }
                 }
             }
-            Segment::Index(i) => {
-                let Some(Segment::Key(k)) = parents.last() else {
-                    return Err(CaseError::BadOverride(path.to_string()));
-                };
-                let _ = k;
-                return Err(CaseError::BadOverride(format!("{path} (index {i})")));
+            Segment::Index(_) => {
+                return Err(CaseError::BadPath {
+                    path: path.to_string(),
+                    reason: "an index where a key belongs".into(),
+                });
             }
         }
         Ok(())
@@ -1824,6 +1864,41 @@ mod tests {
         assert!(
             build(&["irregularity.harmonics=[{ amplitude = 0.0, wavelength = 0.0168 }]"]).is_ok()
         );
+    }
+
+    #[test]
+    fn a_malformed_path_says_what_is_wrong_with_it() {
+        // The audits of session 14: these all said "--set `…`: expected key=value", which
+        // they were, and `[00]` or `[+0]` were `[0]`, so a space could vary one field twice.
+        for (path, reason) in [
+            ("pantograph.masses[-1]", "`[-1]` is not an index"),
+            ("pantograph.masses[00]", "`[00]` is not an index"),
+            ("pantograph.masses[+0]", "`[+0]` is not an index"),
+            ("pantograph.masses[]", "`[]` is not an index"),
+            ("pantograph.masses[0", "a `[` without its `]`"),
+            ("pantograph.masses[0]x", "`x` after `]`"),
+            (
+                "pantograph.masses[0][0]",
+                "`[0]` indexes what is not a list",
+            ),
+            ("rail..bending_stiffness", "an empty key"),
+            ("", "an empty key"),
+            ("näme", "`näme` is not a key"),
+        ] {
+            let mut tree = CaseTree::reference();
+            let err = tree.set_path(path, Value::Float(1.0)).unwrap_err();
+            assert!(matches!(err, CaseError::BadPath { .. }), "{path}: {err:?}");
+            let text = err.to_string();
+            assert!(
+                text.starts_with(&format!("`{path}` is not a case path: {reason}")),
+                "{text}"
+            );
+        }
+        let mut tree = CaseTree::reference();
+        tree.set_path("pantograph.masses[0]", Value::Float(9.0))
+            .unwrap();
+        tree.set_path("pantograph.masses[10]", Value::Float(9.0))
+            .unwrap_err();
     }
 
     #[test]

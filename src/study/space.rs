@@ -197,6 +197,7 @@ impl Space {
         }
         let mut parameters = Vec::new();
         for p in file.parameter {
+            crate::case::check_path(&p.path)?;
             let nominal = tree.get_f64(&p.path).ok_or_else(|| {
                 bad(&p.path, "(not found)", "a numeric key of the case, e.g. rail.bending_stiffness or pantograph.masses[0]")
             })?;
@@ -254,8 +255,28 @@ are its list of speeds, each run uses one of them",
             if parameters.iter().any(|q: &Parameter| q.path == p.path) {
                 return Err(bad(&p.path, "twice", "each path once"));
             }
+            // Names label the outputs' rows and columns (the CLI audit of session 14: two
+            // parameters named `m` gave two groups of rows no reader could tell apart).
+            let name = p.name.unwrap_or_else(|| p.path.clone());
+            if name.trim().is_empty() {
+                return Err(bad(
+                    &p.path,
+                    format!("name = {name:?}"),
+                    "a name that is not empty",
+                ));
+            }
+            if let Some(q) = parameters.iter().find(|q: &&Parameter| q.name == name) {
+                return Err(bad(
+                    &p.path,
+                    format!("name = {name:?}"),
+                    &format!(
+                        "a name of its own: `{}` has it (names label the outputs)",
+                        q.path
+                    ),
+                ));
+            }
             let parameter = Parameter {
-                name: p.name.unwrap_or_else(|| p.path.clone()),
+                name,
                 path: p.path,
                 nominal,
                 lower,
@@ -396,6 +417,21 @@ mod tests {
                 .contains("unknown field")
         );
         assert!(err("parameter = []\n").contains("at least one"));
+        // The CLI audit of session 14: one field under two spellings, two parameters of one
+        // name, an empty name.
+        let m = |path: &str, name: &str| {
+            format!("[[parameter]]\npath = \"{path}\"\nname = \"{name}\"\nrange_pct = 10\n")
+        };
+        let msg = err(&(m("pantograph.masses[0]", "a") + &m("pantograph.masses[00]", "b")));
+        assert!(msg.contains("`[00]` is not an index"), "{msg}");
+        let msg = err(&(m("pantograph.masses[0]", "m") + &m("pantograph.masses[1]", "m")));
+        assert_eq!(
+            msg,
+            "parameter `pantograph.masses[1]` = name = \"m\": must be a name of its own: \
+`pantograph.masses[0]` has it (names label the outputs)"
+        );
+        let msg = err(&m("pantograph.masses[0]", " "));
+        assert!(msg.contains("a name that is not empty"), "{msg}");
         // Absurd numbers in exponent form, not their 301 digits.
         let msg = err("[[parameter]]\npath = \"rail.mass_per_length\"\nrange_pct = 1e300\n");
         assert!(
