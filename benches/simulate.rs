@@ -89,7 +89,7 @@ fn study_runs_per_core(bencher: divan::Bencher, order: &str) {
         bootstrap_seed: 1,
     };
     let study = Study::new(StudySpec::Sensitivity(spec)).unwrap();
-    let costs = study.job_costs();
+    let costs = study.job_costs().unwrap();
     let mut order_of_work: Vec<usize> = (0..study.n_jobs()).collect();
     match order {
         "by_speed" => order_of_work.sort_by_key(|&j| (j % 3, j)),

@@ -239,6 +239,40 @@ fn bad_study_input_is_rejected_with_a_clear_message() {
         );
         assert!(!dir.join("res").exists());
     }
+    // Each bound valid alone, some combinations not (the window's start past its end): found
+    // before any run, exit 2, nothing written (the CLI audit of session 14: the study ran,
+    // failed 2 of 16 runs and left its journal).
+    std::fs::write(
+        dir.join("joint.toml"),
+        "[[parameter]]\npath = \"evaluation.from_m\"\nlower = 10.0\nupper = 100.0\n\n\
+[[parameter]]\npath = \"evaluation.to_m\"\nlower = 50.0\nupper = 160.0\n",
+    )
+    .unwrap();
+    let out = rocs(
+        &[
+            "sensitivity",
+            "--set",
+            "evaluation.from_m=40.0",
+            "--set",
+            "evaluation.to_m=150.0",
+            "--space",
+            "joint.toml",
+            "-n",
+            "16",
+            "--speed",
+            "120",
+            "--out",
+            "res",
+        ],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("`sample` = ") && stderr.contains("evaluation.to_m = "),
+        "{stderr}"
+    );
+    assert!(!dir.join("res").exists());
     let out = rocs(&["sensitivity", "--space", "nope", "--out", "res"], &dir);
     assert!(String::from_utf8_lossy(&out.stderr).contains("paper13, paper5"));
     let out = rocs(&["sensitivity", "--output", "rms", "--out", "res"], &dir);

@@ -271,26 +271,53 @@ effect (give a larger N or a scramble seed)",
         &self.samples[sample]
     }
 
-    /// What every job costs (0 steps where its case is invalid) and its rail's fingerprint:
-    /// the engine hands out jobs in [`batch::lockstep_order`], so that the runs of a lock-step
-    /// group last about equally long (a sample that changes the span length changes the run's
-    /// length) and runs on one rail share a group.
+    /// What every job costs and its rail's fingerprint: the engine hands out jobs in
+    /// [`batch::lockstep_order`], so that the runs of a lock-step group last about equally
+    /// long (a sample that changes the span length changes the run's length) and runs on one
+    /// rail share a group.
+    ///
+    /// It builds every job's case, so it is also the check, before any run, that every sample
+    /// is a valid case: each parameter's bounds are checked alone ([`Space::from_toml`]), but
+    /// two parameters can together make an invalid case (an evaluation window's start past its
+    /// end), which failed only after the runs (the CLI audit of session 14).
+    ///
+    /// # Errors
+    /// [`StudyError::Setting`] naming the first invalid sample, its values and why.
     ///
     /// [`batch::lockstep_order`]: super::batch::lockstep_order
-    pub fn job_costs(&self) -> Vec<super::batch::JobCost> {
+    /// [`Space::from_toml`]: super::space::Space::from_toml
+    pub fn job_costs(&self) -> Result<Vec<super::batch::JobCost>, StudyError> {
         use rayon::prelude::*;
         let n_speeds = self.speeds().len();
-        (0..self.n_jobs())
+        let costs: Vec<Result<super::batch::JobCost, (usize, String)>> = (0..self.n_jobs())
             .into_par_iter()
             .map(|job| {
                 let (sample, speed) = (job / n_speeds, self.speeds()[job % n_speeds]);
-                self.space().case(&self.tree, &self.values(sample)).map_or(
-                    super::batch::JobCost {
-                        steps: 0.0,
-                        rail: 0,
-                    },
-                    |c| super::batch::JobCost::of(&c, speed),
-                )
+                self.space()
+                    .case(&self.tree, &self.values(sample))
+                    .map(|c| super::batch::JobCost::of(&c, speed))
+                    .map_err(|e| (sample, e.to_string()))
+            })
+            .collect();
+        let names = self.space().names();
+        costs
+            .into_iter()
+            .map(|c| {
+                c.map_err(|(sample, error)| {
+                    let values: Vec<String> = names
+                        .iter()
+                        .zip(self.values(sample))
+                        .map(|(n, v)| format!("{n} = {}", crate::case::number(v)))
+                        .collect();
+                    setting(
+                        "sample",
+                        format!("{sample} ({})", values.join(", ")),
+                        &format!(
+                            "a valid case, as every sample of the design must be: {error} \
+(narrow the parameters' ranges so that no combination of them is invalid)"
+                        ),
+                    )
+                })
             })
             .collect()
     }

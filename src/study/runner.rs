@@ -117,6 +117,15 @@ pub fn execute(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<(Vec<JobRecord>, BatchStats), StudyError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| StudyError::Io {
+            path: "worker threads".into(),
+            source: std::io::Error::other(e),
+        })?;
+    // Every sample's case built, and checked, before anything is written.
+    let costs = pool.install(|| study.job_costs())?;
     // Held before anything touches the folder, so that a second process (even with force)
     // is refused instead of moving a running study's journal aside.
     let _lock = batch::lock(&options.dir, options.shard)?;
@@ -128,18 +137,10 @@ pub fn execute(
             aside.display()
         ));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| StudyError::Io {
-            path: "worker threads".into(),
-            source: std::io::Error::other(e),
-        })?;
     let start = std::time::Instant::now();
     let simulating_ns = AtomicU64::new(0);
     let fresh = AtomicUsize::new(0);
     let records = pool.install(|| {
-        let costs = study.job_costs();
         batch::run(
             &options.dir,
             &study.spec_json(),
