@@ -131,6 +131,18 @@ where
     })
 }
 
+/// Checks, before any work, that `progress` is callable (an int or a string was called, and
+/// failed, only once the batch was running).
+pub fn check_progress(progress: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    match progress {
+        Some(p) if !p.is_callable() => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "progress = {}: expected a callable, progress(done, total), or None",
+            crate::convert::shown(p)
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// A case path for a parameter name: the paper's labels (`Lsp`, `EI`, `m1`, … of
 /// `rocs::study::space::PAPER13`) stand for their paths; anything else is a path itself.
 fn resolve(name: &str) -> String {
@@ -243,6 +255,7 @@ fn run_jobs(
     threads: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<SpeedSummary>> {
+    check_progress(progress)?;
     if !(speed_kmh.is_finite() && speed_kmh > 0.0) {
         return Err(errors::case(CaseError::OutOfRange {
             field: "speed_kmh".into(),

@@ -22,7 +22,7 @@ use rocs::case::{Case, CaseTree};
 ///     case = rocs.Case.reference()
 ///     case.set("rail.bending_stiffness", 1.89e5)   # or case["rail.bending_stiffness"] = 1.89e5
 ///     case["pantograph.masses[0]"]                  # -> 10.31
-///     case.update({"line.n_spans": 12, "evaluation.last_span": 9})
+///     case.update({"line.n_spans": 12, "evaluation.first_span": 3, "evaluation.last_span": 9})
 #[pyclass(name = "Case", module = "rocs")]
 #[derive(Clone)]
 pub struct PyCase {
@@ -175,7 +175,7 @@ impl PyCase {
     fn __repr__(&self) -> String {
         let (a, b) = self.case.evaluation_window();
         format!(
-            "<rocs.Case `{}`: {} spans × {} m, Δt = {} s, window [{a}, {b}) m>",
+            "<rocs.Case `{}`: {} spans × {} m, Δt = {}, window [{a}, {b}) m>",
             self.case.name,
             self.case.line.n_spans,
             self.case.line.span_length,

@@ -32,6 +32,22 @@ fn to_toml_at(value: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<to
 self-referential?); a case value is at most a list of tables of lists"
         )));
     }
+    // A NumPy complex, timedelta or datetime converts to a number through `tolist()` or
+    // `__float__` (a timedelta64(180000) set 180000.0, the Python audit of session 14).
+    let kind = value
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>());
+    if let Ok(kind) = kind {
+        if matches!(kind.as_str(), "c" | "m" | "M" | "V") {
+            return Err(PyTypeError::new_err(format!(
+                "`{path}` = {}: cannot use a NumPy value of kind {kind:?} ({}) in a case \
+(expected a real number, string, bool, list or dict)",
+                shown(value),
+                value.get_type().name()?
+            )));
+        }
+    }
     // bool before int: Python's bool is an int.
     if value.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(value.extract()?));
@@ -107,11 +123,34 @@ pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
             shown(value)
         )));
     }
+    // A NumPy scalar converts through `__float__` whatever its kind: a complex lost its
+    // imaginary part (with only a warning) and a timedelta became its count of units (the
+    // Python audit of session 14). Only integer and floating kinds are numbers here.
+    let kind = value
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>());
+    if let Ok(kind) = kind {
+        if !matches!(kind.as_str(), "f" | "i" | "u") {
+            return Err(PyTypeError::new_err(format!(
+                "{name} = {}: expected a real number, got {} (NumPy kind {kind:?})",
+                shown(value),
+                type_name(value)
+            )));
+        }
+    }
     value.extract().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{name}: expected a number, got {}",
-            type_name(value)
-        ))
+        if value.hasattr("__index__").unwrap_or(false) {
+            PyValueError::new_err(format!(
+                "{name} = {}: out of the range of a float (about ±1.8e308)",
+                shown(value)
+            ))
+        } else {
+            PyTypeError::new_err(format!(
+                "{name}: expected a number, got {}",
+                type_name(value)
+            ))
+        }
     })
 }
 

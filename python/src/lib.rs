@@ -16,6 +16,10 @@ use rocs::simulation::Quantity;
 #[pymodule]
 fn _rocs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // Load NumPy's array API now: loaded lazily by the first array a run returns, it runs
+    // Python code, and a Ctrl-C pending then made that load fail, a panic (the Python audit of
+    // session 14).
+    let _ = numpy::PyArray1::<f64>::zeros(py, 0, false);
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add(
         "STATISTICS",

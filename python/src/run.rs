@@ -63,8 +63,12 @@ pub struct PyRun {
     panhead_displacement: Py<PyArray1<f64>>,
 }
 
-fn array(py: Python<'_>, values: Vec<f64>) -> Py<PyArray1<f64>> {
-    PyArray1::from_vec(py, values).unbind()
+/// A read-only array: a `Run` is frozen, and `run.contact_force[:] = 0` changed `run.table`
+/// but not `run.stats` (the Python audit of session 14).
+fn array(py: Python<'_>, values: Vec<f64>) -> PyResult<Py<PyArray1<f64>>> {
+    let a = PyArray1::from_vec(py, values);
+    a.getattr("flags")?.setattr("writeable", false)?;
+    Ok(a.unbind())
 }
 
 #[pymethods]
@@ -146,17 +150,19 @@ pub fn simulate(
     let run = py
         .detach(|| simulation::run(&case, speed_kmh))
         .map_err(|e| errors::simulation(speed_kmh, e))?;
+    // A Ctrl-C during the run (the solver cannot stop mid-run) is a KeyboardInterrupt now.
+    py.check_signals()?;
     let h = run.history;
     Ok(PyRun {
         summary: run.summary,
         window: (run.window.start, run.window.end),
         window_m,
-        time: array(py, h.time),
-        position: array(py, h.position),
-        contact_force: array(py, h.contact_force),
-        contact_force_filtered: array(py, run.filtered_force),
-        rail_displacement: array(py, h.rail_displacement),
-        panhead_displacement: array(py, h.panhead_displacement),
+        time: array(py, h.time)?,
+        position: array(py, h.position)?,
+        contact_force: array(py, h.contact_force)?,
+        contact_force_filtered: array(py, run.filtered_force)?,
+        rail_displacement: array(py, h.rail_displacement)?,
+        panhead_displacement: array(py, h.panhead_displacement)?,
     })
 }
 

@@ -167,9 +167,15 @@ fn run_study(
 ) -> PyResult<Vec<JobRecord>> {
     // Groups of about equal length, run in lock-step (`Study::evaluate_many`), as the CLI's
     // engine hands them out: `order[k]` is the k-th job run.
-    let costs = study.job_costs();
-    let mut order: Vec<usize> = (0..study.n_jobs()).collect();
-    rocs::study::batch::lockstep_order(&mut order, &costs);
+    let order = py
+        .detach(|| {
+            let costs = study.job_costs()?;
+            let mut order: Vec<usize> = (0..study.n_jobs()).collect();
+            rocs::study::batch::lockstep_order(&mut order, &costs);
+            Ok(order)
+        })
+        .map_err(study_error)?;
+    py.check_signals()?;
     let lanes = rocs::simulation::LOCKSTEP_LANES;
     let results = run_parallel_groups(py, order.len(), lanes, threads, progress, |range| {
         study.evaluate_many(&order[range])
@@ -225,13 +231,17 @@ pub fn sweep(
         Some(s) => space_from(s, &tree)?,
         None => Space::builtin("paper13", &tree).map_err(errors::study)?,
     };
-    let study = Study::new(StudySpec::Sweep(SweepSpec {
+    crate::batch::check_progress(progress.as_ref())?;
+    // Without the GIL: a large design takes seconds to build (and another Python thread
+    // froze meanwhile, the Python audit of session 14); a Ctrl-C then stops here.
+    let spec = StudySpec::Sweep(SweepSpec {
         case_toml: tree.to_toml_string(),
         space,
         steps,
         speeds_kmh: speeds,
-    }))
-    .map_err(study_error)?;
+    });
+    let study = py.detach(|| Study::new(spec)).map_err(study_error)?;
+    py.check_signals()?;
     let records = run_study(py, &study, threads, progress.as_ref())?;
     let swept = SweepResult::from_records(&study, &records);
     let rows: Vec<Row> = swept
@@ -306,7 +316,8 @@ pub fn sobol(
         .map(|o| Quantity::parse(o).map_err(errors::study))
         .collect::<PyResult<Vec<_>>>()?;
     let names = space.names();
-    let study = Study::new(StudySpec::Sensitivity(SensitivitySpec {
+    crate::batch::check_progress(progress.as_ref())?;
+    let spec = StudySpec::Sensitivity(SensitivitySpec {
         case_toml: tree.to_toml_string(),
         space,
         base_samples: samples,
@@ -317,8 +328,10 @@ pub fn sobol(
         resamples,
         conf_level,
         bootstrap_seed: seed,
-    }))
-    .map_err(study_error)?;
+    });
+    // As in `sweep`: the design built without the GIL.
+    let study = py.detach(|| Study::new(spec)).map_err(study_error)?;
+    py.check_signals()?;
     let records = run_study(py, &study, threads, progress.as_ref())?;
     let sobol = SobolResult::from_records(&study, &records).map_err(study_error)?;
     let mut rows: Vec<Row> = Vec::new();

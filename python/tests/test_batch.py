@@ -204,3 +204,14 @@ def test_a_bool_speed_is_a_type_error_in_batches():
         rocs.simulate_many([rocs.Case.reference()], True)
     with pytest.raises(TypeError, match="speed_kmh = True"):
         rocs.evaluate({"names": ["EI"]}, [[2.0e5]], True)
+
+
+def test_a_progress_that_is_not_callable_is_refused_before_any_run():
+    for call in (
+        lambda p: rocs.simulate_many([rocs.Case.reference()], 150, progress=p),
+        lambda p: rocs.sweep(SPACE, [150], 3, progress=p),
+        lambda p: rocs.sobol(SPACE, 4, [150], progress=p),
+    ):
+        for bad in (5, "x"):
+            with pytest.raises(TypeError, match="progress = .*expected a callable"):
+                call(bad)

@@ -180,3 +180,30 @@ def test_huge_ints_and_none_name_the_field():
     with pytest.raises(TypeError, match=r"^`rail.bending_stiffness`: .*NoneType"):
         c.set("rail.bending_stiffness", None)
     assert c == rocs.Case.reference()
+
+
+def test_numpy_complex_and_time_values_are_refused_not_converted():
+    # The Python audit of session 14: a complex lost its imaginary part and a timedelta64 was
+    # its count of units, in a case value and in a speed.
+    case = rocs.Case.reference()
+    for value in (np.complex128(2e5 + 1j), np.timedelta64(180000), np.datetime64("2026-01-01")):
+        with pytest.raises(TypeError, match="rail.bending_stiffness.*kind"):
+            case.set("rail.bending_stiffness", value)
+        with pytest.raises(TypeError, match="speed_kmh.*kind"):
+            rocs.simulate(None, value)
+    assert case["rail.bending_stiffness"] == rocs.Case.reference()["rail.bending_stiffness"]
+    with pytest.raises(ValueError, match=r"speed_kmh = 1000.*out of the range of a float"):
+        rocs.simulate(None, 10**400)
+    # NumPy integers and floats are numbers.
+    case.set("rail.bending_stiffness", np.float32(2e5))
+    case.set("line.n_spans", np.int64(30))
+
+
+def test_the_docstring_example_and_repr():
+    case = rocs.Case.reference()
+    case.update({"line.n_spans": 12, "evaluation.first_span": 3, "evaluation.last_span": 9})
+    assert case["line.n_spans"] == 12
+    text = repr(case)
+    assert "Δt = auto," in text and " s s" not in text, text
+    case.set("simulation.time_step", 5e-4)
+    assert "Δt = 0.0005 s," in repr(case), repr(case)

@@ -48,6 +48,9 @@ def test_run_arrays_are_consistent():
     loss = 100.0 * np.count_nonzero(run.contact_force[a:b] <= 0) / (b - a)
     assert run.stats["contact_loss_pct"] == pytest.approx(loss, abs=1e-12)
     assert run.speed_kmh == 150.0
+    # A Run is frozen: its arrays too (a write changed run.table, not run.stats).
+    with pytest.raises(ValueError, match="read-only"):
+        run.contact_force[:] = 0.0
 
 
 def test_blow_up_is_a_simulation_error_with_the_cli_message(cli, tmp_path):
