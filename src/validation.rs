@@ -94,6 +94,21 @@ pub enum ValidationError {
         /// The header's names.
         available: String,
     },
+    /// Occurs when the column to read appears more than once in the header (which one is meant
+    /// is ambiguous).
+    #[error("{path}: {role} column {column:?} appears more than once in the header (columns {first} and {second}); rename or remove one so that the column to read is unambiguous")]
+    DuplicateColumn {
+        /// The file.
+        path: String,
+        /// `position or time` or `force`.
+        role: &'static str,
+        /// The column name.
+        column: String,
+        /// First occurrence, 1-based.
+        first: usize,
+        /// Second occurrence, 1-based.
+        second: usize,
+    },
     /// Occurs when the unit of the force column is neither given nor in its name.
     #[error("{path}: the unit of force column {column:?} is unknown: name it with a _N or _kN suffix or give the force unit (N or kN)")]
     UnknownUnit {
@@ -788,7 +803,7 @@ pub fn parse_record(
                 .iter()
                 .find_map(|d| header.iter().position(|h| h == d)),
         };
-        found.ok_or_else(|| ValidationError::MissingColumn {
+        let i = found.ok_or_else(|| ValidationError::MissingColumn {
             path: path.clone(),
             role,
             wanted: match wanted {
@@ -796,7 +811,19 @@ pub fn parse_record(
                 None => format!("(tried {})", defaults.join(", ")),
             },
             available: available.clone(),
-        })
+        })?;
+        // A name twice in the header: which column is meant is ambiguous, refused rather than
+        // silently reading the first.
+        match header.iter().skip(i + 1).position(|h| *h == header[i]) {
+            Some(j) => Err(ValidationError::DuplicateColumn {
+                path: path.clone(),
+                role,
+                column: header[i].clone(),
+                first: i + 1,
+                second: i + j + 2,
+            }),
+            None => Ok(i),
+        }
     };
     let xi = find("position or time", &options.x_column, X_COLUMNS)?;
     let fi = find("force", &options.force_column, FORCE_COLUMNS)?;
@@ -1569,6 +1596,72 @@ mod tests {
         assert!(MeasuredTable::from_toml("speed_kmh = 120", "m.toml").is_err());
         assert!(MeasuredTable::from_toml("std_N = -1", "m.toml").is_err());
         assert!(MeasuredTable::from_toml("contact_loss_pct = 120", "m.toml").is_err());
+    }
+
+    /// A duplicated name among the columns read is refused, naming it and where it occurs
+    /// (the first of the two used to be read silently); other duplicated names do not matter.
+    #[test]
+    fn a_duplicated_column_to_read_is_refused_by_name() {
+        let rows = "0,1,2\n1,1,2\n2,1,2\n3,1,2\n";
+        for (header, options, role, column, first, second) in [
+            (
+                "position_m,force_N,force_N",
+                RecordOptions::default(),
+                "force",
+                "force_N",
+                2,
+                3,
+            ),
+            (
+                "position_m,force_N,position_m",
+                RecordOptions::default(),
+                "position or time",
+                "position_m",
+                1,
+                3,
+            ),
+            (
+                "x,f_N,x",
+                RecordOptions {
+                    x_column: Some("x".into()),
+                    force_column: Some("f_N".into()),
+                    ..Default::default()
+                },
+                "position or time",
+                "x",
+                1,
+                3,
+            ),
+        ] {
+            let e = parse_record(&format!("{header}\n{rows}"), "r.csv", &options).unwrap_err();
+            assert!(
+                matches!(&e, ValidationError::DuplicateColumn { role: r, column: c, first: a, second: b, .. }
+                    if *r == role && c == column && *a == first && *b == second),
+                "{header}: {e}"
+            );
+            assert!(e.is_input_error());
+            assert!(
+                e.to_string()
+                    .contains(&format!("{column:?} appears more than once")),
+                "{e}"
+            );
+        }
+        let r = parse_record(
+            &format!("position_m,force_N,note\n{}", rows.replace(",2\n", ",a\n")),
+            "r.csv",
+            &RecordOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(r.force_column, "force_N");
+        let r = parse_record(
+            &format!(
+                "position_m,force_N,note,note\n{}",
+                rows.replace(",2\n", ",a,b\n")
+            ),
+            "r.csv",
+            &RecordOptions::default(),
+        );
+        assert!(r.is_ok(), "{r:?}");
     }
 
     #[test]

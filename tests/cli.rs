@@ -560,3 +560,70 @@ fn an_endless_input_file_is_refused_at_its_size_cap() {
         assert!(!dir.join("res").exists(), "{args:?}: wrote outputs");
     }
 }
+
+/// Runs a bad command in a fresh folder holding `files` and checks: exit status 2, every one of
+/// `needles` in the error, nothing on standard output, nothing written in the folder.
+fn refused(name: &str, args: &[&str], files: &[(&str, &str)], needles: &[&str]) {
+    let dir = scratch(name);
+    for (f, text) in files {
+        std::fs::write(dir.join(f), text).unwrap();
+    }
+    let before = std::fs::read_dir(&dir).unwrap().count();
+    let o = rocs(args, &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{name}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{name}: `{needle}` not in {stderr}"
+        );
+    }
+    assert!(
+        o.stdout.is_empty(),
+        "{name}: work done: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        before,
+        "{name}: wrote outputs"
+    );
+}
+
+/// A measured record whose header names the column to read twice is refused, naming it
+/// (the first of the two used to be read silently).
+#[test]
+fn validate_refuses_a_duplicated_column_in_the_record() {
+    let rows: String = (0..3000)
+        .map(|i| format!("{},100,90\n", i as f64 * 0.05))
+        .collect();
+    for (name, header, column, at) in [
+        (
+            "dup_force",
+            "position_m,force_N,force_N",
+            "force column \"force_N\"",
+            "columns 2 and 3",
+        ),
+        (
+            "dup_position",
+            "position_m,force_N,position_m",
+            "position or time column \"position_m\"",
+            "columns 1 and 3",
+        ),
+    ] {
+        refused(
+            name,
+            &[
+                "validate",
+                "--speed",
+                "120",
+                "--measured",
+                "m.csv",
+                "--out",
+                "res",
+            ],
+            &[("m.csv", &format!("{header}\n{rows}"))],
+            &["m.csv", column, "appears more than once", at],
+        );
+    }
+}
