@@ -28,7 +28,8 @@
 //! # Acceptance criteria
 //!
 //! Each statistic has an optional tolerance ([`Tolerance`]): relative (`|sim − meas| ≤ r |meas|`)
-//! or absolute (`|sim − meas| ≤ a`, in the statistic's unit). [`Criteria::defaults`] are:
+//! or absolute (`|sim − meas| ≤ a`, in the statistic's unit), `r` in
+//! `[0, MAX_RELATIVE_TOLERANCE]` and `a` in `[0, Tolerance::max_absolute]`. [`Criteria::defaults`] are:
 //! mean 10 %, σ 20 %, statistical maximum and minimum `Fm ± 3σ` 20 %, support uplift 20 %;
 //! maximum, minimum and contact loss are reported without a verdict. EN 50318:2018 sets its
 //! tolerances in the clause on comparison with line test measurements; the standard's text was
@@ -393,7 +394,21 @@ pub enum Tolerance {
     Absolute(f64),
 }
 
+/// Largest relative tolerance of a criterion: 10 (1000 %).
+pub const MAX_RELATIVE_TOLERANCE: f64 = 10.0;
+
 impl Tolerance {
+    /// Largest absolute tolerance of a criterion on `stat`, in its unit: [`MAX_RECORD_FORCE_N`]
+    /// for a force, 100 percentage points for the contact loss, 1 m for the support uplift.
+    /// A larger one would accept any pair of values.
+    pub fn max_absolute(stat: Statistic) -> f64 {
+        match stat {
+            Statistic::ContactLoss => 100.0,
+            Statistic::SupportUplift => 1.0,
+            _ => MAX_RECORD_FORCE_N,
+        }
+    }
+
     /// Whether `simulated` is within the tolerance of `measured`.
     pub fn accepts(self, measured: f64, simulated: f64) -> bool {
         let diff = (simulated - measured).abs();
@@ -447,14 +462,30 @@ impl Criteria {
         let mut criteria = Criteria::defaults();
         for (key, value) in table {
             let stat = known_statistic(&key, source_name)?;
+            // `{ relative = 1e308 }` as written, not with its 309 digits.
+            let shown = match &value {
+                toml::Value::Table(t) if t.len() == 1 => match t.iter().next() {
+                    Some((kind, toml::Value::Float(f))) => {
+                        format!("{{ {kind} = {} }}", crate::case::number(*f))
+                    }
+                    _ => value.to_string(),
+                },
+                _ => value.to_string(),
+            };
             let bad = |message: &str| ValidationError::BadEntry {
                 source_name: source_name.to_string(),
                 key: key.clone(),
-                value: value.to_string(),
+                value: shown.clone(),
                 message: message.to_string(),
             };
-            const FORM: &str =
-                "expected { relative = FRACTION }, { absolute = VALUE } or \"none\"; the value must be finite and >= 0";
+            let form = format!(
+                "expected {{ relative = FRACTION }} with FRACTION in [0, {}] (up to {} %), \
+{{ absolute = VALUE }} with VALUE in [0, {}] {}, or \"none\"",
+                crate::case::number(MAX_RELATIVE_TOLERANCE),
+                crate::case::number(MAX_RELATIVE_TOLERANCE * 100.0),
+                crate::case::number(Tolerance::max_absolute(stat)),
+                stat.unit()
+            );
             let tolerance = match &value {
                 toml::Value::String(s) if s == "none" => None,
                 toml::Value::Table(t) if t.len() == 1 => {
@@ -462,18 +493,21 @@ impl Criteria {
                     let v = match v {
                         toml::Value::Float(f) => *f,
                         toml::Value::Integer(i) => *i as f64,
-                        _ => return Err(bad(FORM)),
+                        _ => return Err(bad(&form)),
                     };
-                    if !(v.is_finite() && v >= 0.0) {
-                        return Err(bad(FORM));
+                    let (tolerance, max) = match kind.as_str() {
+                        "relative" => (Tolerance::Relative(v), MAX_RELATIVE_TOLERANCE),
+                        "absolute" => (Tolerance::Absolute(v), Tolerance::max_absolute(stat)),
+                        _ => return Err(bad(&form)),
+                    };
+                    // A tolerance beyond the bound accepts any pair of values (and a huge
+                    // relative one overflows to ±inf % when shown as a percentage).
+                    if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                        return Err(bad(&form));
                     }
-                    match kind.as_str() {
-                        "relative" => Some(Tolerance::Relative(v)),
-                        "absolute" => Some(Tolerance::Absolute(v)),
-                        _ => return Err(bad(FORM)),
-                    }
+                    Some(tolerance)
                 }
-                _ => return Err(bad(FORM)),
+                _ => return Err(bad(&form)),
             };
             criteria.tolerances.insert(stat, tolerance);
         }
@@ -1554,6 +1588,13 @@ mod tests {
             "std_N = { within = 0.2 }",
             "std_N = 0.2",
             "std_N = { relative = nan }",
+            "std_N = { relative = 1e308 }",
+            "std_N = { relative = 10.001 }",
+            "std_N = { absolute = 1e308 }",
+            "std_N = { absolute = 1.1e6 }",
+            "contact_loss_pct = { absolute = 101 }",
+            "max_support_uplift_m = { absolute = 2 }",
+            "max_support_uplift_m = { relative = inf }",
         ] {
             let err = Criteria::from_toml(bad, "c.toml").unwrap_err();
             assert!(
@@ -1561,6 +1602,50 @@ mod tests {
                 "{bad}: {err}"
             );
         }
+        // A relative tolerance that overflowed to "±inf %" in the table and validation.csv.
+        let err = Criteria::from_toml("std_N = { relative = 1e308 }", "c.toml").unwrap_err();
+        assert!(
+            err.to_string().contains(
+                "std_N = { relative = 1e308 }: expected { relative = FRACTION } with FRACTION in \
+[0, 10] (up to 1000 %), { absolute = VALUE } with VALUE in [0, 1000000] N"
+            ),
+            "{err}"
+        );
+        let err =
+            Criteria::from_toml("contact_loss_pct = { absolute = 101 }", "c.toml").unwrap_err();
+        assert!(err.to_string().contains("VALUE in [0, 100] %"), "{err}");
+        // The bounds themselves are allowed.
+        for (good, stat, tolerance) in [
+            (
+                "std_N = { relative = 10 }",
+                Statistic::Std,
+                Tolerance::Relative(10.0),
+            ),
+            (
+                "mean_N = { relative = 0 }",
+                Statistic::Mean,
+                Tolerance::Relative(0.0),
+            ),
+            (
+                "max_N = { absolute = 1e6 }",
+                Statistic::Max,
+                Tolerance::Absolute(1e6),
+            ),
+            (
+                "contact_loss_pct = { absolute = 100 }",
+                Statistic::ContactLoss,
+                Tolerance::Absolute(100.0),
+            ),
+            (
+                "max_support_uplift_m = { absolute = 1 }",
+                Statistic::SupportUplift,
+                Tolerance::Absolute(1.0),
+            ),
+        ] {
+            let c = Criteria::from_toml(good, "c.toml").unwrap();
+            assert_eq!(c.tolerances[&stat], Some(tolerance), "{good}");
+        }
+        assert_eq!(Tolerance::Relative(10.0).describe("N"), "±1000 %");
     }
 
     #[test]

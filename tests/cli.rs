@@ -627,3 +627,43 @@ fn validate_refuses_a_duplicated_column_in_the_record() {
         );
     }
 }
+
+/// A tolerance beyond its range is refused before the simulation, naming the key, the value
+/// and the ranges (`{ relative = 1e308 }` used to be shown as `±inf %` in validation.csv).
+#[test]
+fn validate_refuses_a_tolerance_out_of_its_range() {
+    let table = "speed_kmh = 120\nmean_N = 110\nstd_N = 15\n";
+    for (name, criterion, needles) in [
+        (
+            "tolerance_relative",
+            "std_N = { relative = 1e308 }",
+            &[
+                "c.toml: std_N = { relative = 1e308 }",
+                "FRACTION in [0, 10] (up to 1000 %)",
+            ][..],
+        ),
+        (
+            "tolerance_absolute",
+            "contact_loss_pct = { absolute = 1e308 }",
+            &[
+                "contact_loss_pct = { absolute = 1e308 }",
+                "VALUE in [0, 100] %",
+            ][..],
+        ),
+    ] {
+        refused(
+            name,
+            &[
+                "validate",
+                "--measured",
+                "m.toml",
+                "--criteria",
+                "c.toml",
+                "--out",
+                "res",
+            ],
+            &[("m.toml", table), ("c.toml", criterion)],
+            needles,
+        );
+    }
+}

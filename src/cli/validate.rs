@@ -43,7 +43,9 @@ both sides), aligned with the simulation by cross-correlation within ± one span
 evaluation window, and its statistics taken by the same code as rocs's own.\n\n\
 Default criteria (docs/validation.md): mean ±10 %, σ ±20 %, Fm+3σ and Fm−3σ ±20 %, support\n\
 uplift ±20 %; max, min and contact loss reported without a verdict. --criteria FILE changes\n\
-them, e.g.\n  std_N = { relative = 0.15 }\n  contact_loss_pct = { absolute = 0.5 }\n  max_N = \"none\"\n\n\
+them, e.g.\n  std_N = { relative = 0.15 }\n  contact_loss_pct = { absolute = 0.5 }\n  max_N = \"none\"\n\
+A relative tolerance is in [0, 10] (up to 1000 %); an absolute one in [0, 1e6] N for a force,\n\
+[0, 100] % for the contact loss, [0, 1] m for the support uplift.\n\n\
 Outputs in --out: validation.json, validation.csv; for a record also validation_force.csv and\n\
 validation_force, validation_spectrum, validation_histogram (.svg, .png).\n\n\
 Exit status: 0 every criterion passes, 3 one fails, 2 bad input (nothing written), 1 failure.")]
