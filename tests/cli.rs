@@ -667,3 +667,38 @@ fn validate_refuses_a_tolerance_out_of_its_range() {
         );
     }
 }
+
+/// `optimize --weights` without `--joint` was silently ignored, and a budget or a number of
+/// seeds without bound ran without end: each is refused before any simulation, by name.
+#[test]
+fn optimize_refuses_weights_without_joint_and_unbounded_counts() {
+    let base = ["optimize", "--speed", "120", "--out", "res"];
+    for (name, extra, needles) in [
+        (
+            "weights_without_joint",
+            &["--weights", "1"][..],
+            &["--weights", "--joint"][..],
+        ),
+        (
+            "budget_too_large",
+            &["--budget", "1000000000"][..],
+            &["`budget` = 1000000000: must be at most 10000"][..],
+        ),
+        (
+            "repeats_too_large",
+            &["--repeats", "1000000"][..],
+            &["`repeats` = 1000000: must be in 1..=100"][..],
+        ),
+    ] {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        refused(name, &args, &[], needles);
+    }
+    // The bounds are stated in --help.
+    let help = ok(rocs(&["optimize", "--help"], &scratch("optimize_help")));
+    assert!(
+        help.contains("1 to 10000")
+            && help.contains("1 to 100:")
+            && help.contains("only with --joint"),
+        "{help}"
+    );
+}

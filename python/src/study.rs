@@ -352,7 +352,7 @@ pub fn sobol(
 /// * ``objective``: ``std`` (σ [N]), ``mean``, ``max``, ``stat_max`` [N], ``contact_loss`` [%]
 ///   are minimised; ``min`` and ``stat_min`` maximised.
 /// * ``budget``: objective evaluations per optimiser and target (one simulation per speed of
-///   the target each); ``initial``: points of the NN-GA's initial design (≥ D + 2, below the
+///   the target each), 1 to 10 000; ``weights`` only with ``joint``; ``initial``: points of the NN-GA's initial design (≥ D + 2, below the
 ///   budget); ``seed``: seed of both optimisers.
 /// * ``case``: the nominal case (default: the reference case). ``threads``: worker threads
 ///   (default: all cores); the results do not depend on it.

@@ -81,11 +81,11 @@ pub struct OptimizeArgs {
     /// Optimise one design for all speeds, minimising the weighted mean of the objective.
     #[arg(long)]
     joint: bool,
-    /// Weights of the speeds with --joint (default: equal).
-    #[arg(long, value_delimiter = ',')]
+    /// Weights of the speeds, one per speed, > 0 (default: equal); only with --joint.
+    #[arg(long, value_delimiter = ',', requires = "joint")]
     weights: Vec<f64>,
-    /// Objective evaluations per method and target (each evaluation is one simulation per
-    /// speed of the target).
+    /// Objective evaluations per method and target, 1 to 10000 (each evaluation is one
+    /// simulation per speed of the target).
     #[arg(long, default_value_t = 100)]
     budget: usize,
     /// Points of the initial design shared by the methods, below --budget (default 5 D for D
@@ -96,7 +96,7 @@ pub struct OptimizeArgs {
     /// then Latin hypercube).
     #[arg(long, value_enum, default_value_t = Design::Lhs)]
     initial_design: Design,
-    /// Seeds per method (initial design and method): --seed, --seed + 1, …
+    /// Seeds per method (initial design and method), 1 to 100: --seed, --seed + 1, …
     #[arg(long, default_value_t = 1)]
     repeats: usize,
     /// Seed of the first repeat.

@@ -70,6 +70,11 @@ impl Method {
     }
 }
 
+/// Largest [`CampaignSpec::budget`]: 100 times the default of `rocs optimize` (100).
+pub const MAX_BUDGET: usize = 10_000;
+/// Largest [`CampaignSpec::repeats`]: 100 seeds (the default is 1).
+pub const MAX_REPEATS: usize = 100;
+
 /// What a campaign does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignSpec {
@@ -83,18 +88,18 @@ pub struct CampaignSpec {
     pub quantity: Quantity,
     /// One design for all speeds (the weighted mean), instead of one per speed.
     pub joint: bool,
-    /// Weights of the speeds with `joint`; empty: equal.
+    /// Weights of the speeds with `joint`; empty: equal. Must be empty without `joint`.
     pub weights: Vec<f64>,
     /// Optimisers.
     pub method: Method,
     /// Objective evaluations per optimiser and target (an evaluation is one simulation per
-    /// speed of the target).
+    /// speed of the target), in `1..=MAX_BUDGET`.
     pub budget: usize,
     /// Points of the initial design shared by the optimisers (below the budget).
     pub initial: usize,
     /// Kind of initial design.
     pub initial_design: InitialDesign,
-    /// Seeds per optimiser: `seed`, `seed + 1`, …
+    /// Seeds per optimiser: `seed`, `seed + 1`, …, in `1..=MAX_REPEATS`.
     pub repeats: usize,
     /// Seed of the first repeat (initial design and optimisers).
     pub seed: u64,
@@ -266,6 +271,13 @@ pub fn validate(spec: &CampaignSpec) -> Result<Vec<Vec<(f64, f64)>>, StudyError>
             "at least 1 evaluation (NN-GA needs more than its initial design)",
         ));
     }
+    if spec.budget > MAX_BUDGET {
+        return Err(setting(
+            "budget",
+            spec.budget,
+            format!("at most {MAX_BUDGET} evaluations per method and target"),
+        ));
+    }
     let d = spec.space.dimension();
     let needed = if spec.method.algorithms().contains(&Algorithm::NnGa) {
         NnGa::default().required_initial(d)
@@ -292,8 +304,20 @@ pub fn validate(spec: &CampaignSpec) -> Result<Vec<Vec<(f64, f64)>>, StudyError>
             ),
         ));
     }
-    if spec.repeats == 0 {
-        return Err(setting("repeats", 0, "at least 1 seed"));
+    if !(1..=MAX_REPEATS).contains(&spec.repeats) {
+        return Err(setting(
+            "repeats",
+            spec.repeats,
+            format!("in 1..={MAX_REPEATS} seeds per method"),
+        ));
+    }
+    if !spec.joint && !spec.weights.is_empty() {
+        return Err(setting(
+            "weights",
+            format!("{:?}", spec.weights),
+            "given only with a joint optimisation (--joint): without it each speed is \
+optimised on its own and weights have no meaning",
+        ));
     }
     let weights = if spec.weights.is_empty() {
         vec![1.0; speeds.len()]
@@ -614,4 +638,86 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
         optimisers: logs,
         best,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> CampaignSpec {
+        let tree = CaseTree::reference();
+        CampaignSpec {
+            case_toml: tree.to_toml_string(),
+            space: Space::builtin("paper5", &tree).unwrap(),
+            speeds_kmh: vec![90.0, 120.0],
+            quantity: Quantity::Std,
+            joint: false,
+            weights: Vec::new(),
+            method: Method::Direct,
+            budget: 100,
+            initial: 25,
+            initial_design: InitialDesign::Lhs,
+            repeats: 1,
+            seed: 0,
+        }
+    }
+
+    /// Weights without `joint` were silently ignored; a budget or a number of seeds without
+    /// bound ran without end. Each is refused naming the setting, the value and the range.
+    #[test]
+    fn weights_need_joint_and_budget_and_repeats_are_bounded() {
+        assert!(validate(&spec()).is_ok());
+        let refused = |s: CampaignSpec, needle: &str| {
+            let e = validate(&s).unwrap_err();
+            assert!(e.is_input_error(), "{e}");
+            assert!(e.to_string().contains(needle), "{needle:?} not in {e}");
+        };
+        refused(
+            CampaignSpec {
+                weights: vec![1.0, 2.0],
+                ..spec()
+            },
+            "`weights` = [1.0, 2.0]: must be given only with a joint optimisation (--joint)",
+        );
+        let joint = CampaignSpec {
+            joint: true,
+            weights: vec![1.0, 2.0],
+            ..spec()
+        };
+        assert_eq!(
+            validate(&joint).unwrap(),
+            vec![vec![(90.0, 1.0), (120.0, 2.0)]]
+        );
+        refused(
+            CampaignSpec {
+                budget: MAX_BUDGET + 1,
+                ..spec()
+            },
+            "`budget` = 10001: must be at most 10000 evaluations",
+        );
+        assert!(validate(&CampaignSpec {
+            budget: MAX_BUDGET,
+            ..spec()
+        })
+        .is_ok());
+        refused(
+            CampaignSpec {
+                repeats: MAX_REPEATS + 1,
+                ..spec()
+            },
+            "`repeats` = 101: must be in 1..=100",
+        );
+        refused(
+            CampaignSpec {
+                repeats: 0,
+                ..spec()
+            },
+            "`repeats` = 0: must be in 1..=100",
+        );
+        assert!(validate(&CampaignSpec {
+            repeats: MAX_REPEATS,
+            ..spec()
+        })
+        .is_ok());
+    }
 }
