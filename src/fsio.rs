@@ -41,6 +41,24 @@ pub enum OutputFolderError {
         "{0}: this command writes a file of that name, and a folder is there (move or rename it)"
     )]
     FolderInTheWay(PathBuf),
+    /// A file to write (`--json FILE`) is a folder, or names none (`.`, `..`, an empty path).
+    #[error("{option} {}: is a folder, not a file name (give the path of a file to write)", .path.display())]
+    NotAFile {
+        /// The option that names the file.
+        option: String,
+        /// The path given.
+        path: PathBuf,
+    },
+    /// A parent of a file to write exists and is not a folder, so the file cannot be created.
+    #[error("{option} {}: cannot be created, its parent {} is not a folder", .path.display(), .parent.display())]
+    FileParentNotAFolder {
+        /// The option that names the file.
+        option: String,
+        /// The path given.
+        path: PathBuf,
+        /// The parent that is not a folder.
+        parent: PathBuf,
+    },
 }
 
 /// Checks, before any work and without writing anything, that `dir` can receive a command's
@@ -72,6 +90,28 @@ pub fn check_output_files(dir: &Path, files: &[PathBuf]) -> Result<(), OutputFol
     match files.iter().find(|f| f.is_dir()) {
         Some(f) => Err(OutputFolderError::FolderInTheWay(f.clone())),
         None => Ok(()),
+    }
+}
+
+/// Checks, before any work and without writing anything, that the file `path` named by the
+/// command-line option `option` (e.g. `--json`) can be written by [`write_atomic`]: it names a
+/// file (not a folder, `.` or `..`), and its nearest existing parent is a folder (missing
+/// folders are created).
+pub fn check_output_file(option: &str, path: &Path) -> Result<(), OutputFolderError> {
+    let not_a_file = || OutputFolderError::NotAFile {
+        option: option.to_string(),
+        path: path.to_path_buf(),
+    };
+    if path.is_dir() || path.file_name().is_none() {
+        return Err(not_a_file());
+    }
+    match path.ancestors().skip(1).find(|a| a.exists()) {
+        Some(parent) if !parent.is_dir() => Err(OutputFolderError::FileParentNotAFolder {
+            option: option.to_string(),
+            path: path.to_path_buf(),
+            parent: parent.to_path_buf(),
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -354,6 +394,49 @@ mod tests {
         write_atomic_with(&path, |tmp| std::fs::write(tmp, b"new")).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"new");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `modes --json .` used to compute and print, then fail on the write with exit 1.
+    #[test]
+    fn an_output_file_is_checked_without_writing() {
+        let dir = scratch("out_file_check");
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("afile");
+        std::fs::write(&file, "x").unwrap();
+        assert_eq!(check_output_file("--json", &file), Ok(()));
+        assert_eq!(check_output_file("--json", &dir.join("new/m.json")), Ok(()));
+        assert!(!dir.join("new").exists(), "nothing created");
+        for not_a_file in [
+            dir.clone(),
+            PathBuf::from("."),
+            dir.join(".."),
+            PathBuf::new(),
+        ] {
+            assert_eq!(
+                check_output_file("--json", &not_a_file),
+                Err(OutputFolderError::NotAFile {
+                    option: "--json".into(),
+                    path: not_a_file.clone()
+                }),
+                "{}",
+                not_a_file.display()
+            );
+        }
+        let e = check_output_file("--json", Path::new(".")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--json .: is a folder, not a file name (give the path of a file to write)"
+        );
+        assert_eq!(
+            check_output_file("--json", &file.join("m.json")),
+            Err(OutputFolderError::FileParentNotAFolder {
+                option: "--json".into(),
+                path: file.join("m.json"),
+                parent: file.clone()
+            })
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

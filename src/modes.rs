@@ -87,7 +87,39 @@ pub const MAX_MODAL_UNKNOWNS: usize = 3000;
 
 /// The modal view of `case` at its speeds, with `harmonics` harmonics of v/L.
 pub fn analyse(case: &Case, harmonics: usize) -> Result<ModesResult, SolveError> {
+    analyse_inner(case, harmonics, None)
+}
+
+/// [`analyse`] for a listing of the first `count` rail bending modes: a `count` outside
+/// `1..=` the rail's number of bending modes is refused ([`SolveError::InvalidSetting`] named
+/// `count`), before the eigen-solve when that number is known without it
+/// ([`modal::bending_mode_count`]), after it otherwise.
+pub fn analyse_listing(
+    case: &Case,
+    harmonics: usize,
+    count: usize,
+) -> Result<ModesResult, SolveError> {
+    analyse_inner(case, harmonics, Some(count))
+}
+
+fn analyse_inner(
+    case: &Case,
+    harmonics: usize,
+    count: Option<usize>,
+) -> Result<ModesResult, SolveError> {
     let rail = RailModel::from_case(case).map_err(SolveError::from)?;
+    let check_count = |available: usize| match count {
+        Some(c) if !(1..=available).contains(&c) => Err(SolveError::InvalidSetting {
+            name: "count".into(),
+            value: c as f64,
+            allowed: format!(
+                "1..={available}: the rail ({} spans × {} elements per span) has {available} \
+                 bending modes",
+                case.line.n_spans, case.line.elements_per_span
+            ),
+        }),
+        _ => Ok(()),
+    };
     // The rail's modes come from a dense eigenproblem: O(n³) time, O(n²) memory. Refused
     // above a size that takes seconds, before any of that work.
     let unknowns = rail.structure.stiffness.size();
@@ -104,12 +136,16 @@ pub fn analyse(case: &Case, harmonics: usize) -> Result<ModesResult, SolveError>
             ),
         });
     }
+    if let Some(available) = modal::bending_mode_count(&rail) {
+        check_count(available)?;
+    }
     let modes = modal::rail_modes(&rail)?;
     let bending: Vec<f64> = modes
         .iter()
         .filter(|m| m.kind == ModeKind::Bending)
         .map(|m| m.frequency_hz)
         .collect();
+    check_count(bending.len())?;
     let axial: Vec<f64> = modes
         .iter()
         .filter(|m| m.kind == ModeKind::Axial)

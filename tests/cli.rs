@@ -702,3 +702,45 @@ fn optimize_refuses_weights_without_joint_and_unbounded_counts() {
         "{help}"
     );
 }
+
+/// `modes --json` naming a folder used to compute and print, then fail on the write (exit 1);
+/// `--count` beyond the rail's modes listed fewer, silently. Both are refused before the
+/// eigen-solve, by name.
+#[test]
+fn modes_refuses_a_json_folder_and_a_count_beyond_the_rails_modes() {
+    let short = ["modes", "--speed", "120", "--set", "line.n_spans=22"];
+    for (name, extra, needles) in [
+        (
+            "modes_json_dot",
+            &["--json", "."][..],
+            &["--json .: is a folder, not a file name"][..],
+        ),
+        (
+            "modes_json_parent_file",
+            &["--json", "afile/m.json"][..],
+            &["--json afile/m.json: cannot be created, its parent afile is not a folder"][..],
+        ),
+        (
+            "modes_count",
+            &["--count", "10000"][..],
+            &[
+                "`count` = 10000: must be in 1..=442",
+                "has 442 bending modes",
+            ][..],
+        ),
+        (
+            "modes_count_one_over",
+            &["--count", "443"][..],
+            &["`count` = 443: must be in 1..=442"][..],
+        ),
+    ] {
+        let args: Vec<&str> = short.iter().chain(extra).copied().collect();
+        refused(name, &args, &[("afile", "mine")], needles);
+    }
+    // All of them may be listed.
+    let dir = scratch("modes_count_all");
+    let mut args = short.to_vec();
+    args.extend(["--count", "442"]);
+    let out = ok(rocs(&args, &dir));
+    assert!(out.contains("first 442 bending modes"), "{out}");
+}

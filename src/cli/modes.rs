@@ -20,7 +20,8 @@ pub struct ModesArgs {
     /// Speeds [km/h], comma-separated; default: simulation.speeds_kmh of the case.
     #[arg(long, value_delimiter = ',', value_name = "KMH")]
     speed: Vec<f64>,
-    /// Number of rail bending modes to list, 1 to 10000.
+    /// Number of rail bending modes to list, from 1 to the number the rail has (two per node:
+    /// 602 on the reference line; at most 10000).
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u16).range(1..=10000))]
     count: u16,
     /// Harmonics of v/L to list (v/L itself is the first), 1 to 20.
@@ -40,7 +41,11 @@ fn join(f: &[f64]) -> String {
 
 pub fn run(args: &ModesArgs) -> Result<()> {
     let case = args.case.build(&args.speed)?;
-    let m = rocs::modes::analyse(&case, usize::from(args.harmonics))?;
+    if let Some(path) = &args.json {
+        rocs::fsio::check_output_file("--json", path)?;
+    }
+    let m =
+        rocs::modes::analyse_listing(&case, usize::from(args.harmonics), usize::from(args.count))?;
     let l = m.span_length;
     outln!("Rail on its supports ({} spans × {l} m):", m.n_spans);
     outln!(
@@ -49,7 +54,8 @@ pub fn run(args: &ModesArgs) -> Result<()> {
         m.span_pinned_pinned,
         m.span_bounce
     );
-    let shown = &m.rail_bending[..usize::from(args.count).min(m.rail_bending.len())];
+    // analyse_listing refused a count beyond the rail's modes.
+    let shown = &m.rail_bending[..usize::from(args.count)];
     outln!("  first {} bending modes [Hz]:", shown.len());
     for chunk in shown.chunks(10) {
         outln!(

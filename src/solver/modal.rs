@@ -56,13 +56,7 @@ fn block(m: &BandMatrix, range: std::ops::Range<usize>) -> BandMatrix {
 pub fn rail_modes(rail: &RailModel) -> Result<Vec<Mode>, SolveError> {
     let s = &rail.structure;
     let n = s.stiffness.size();
-    let n_axial = (0..rail.mesh.n_nodes())
-        .filter(|&node| rail.dofs.equation(node, Dof::Axial).is_some())
-        .count();
-    let decoupled = (0..n_axial).all(|i| {
-        (n_axial..n.min(i + s.stiffness.bandwidth() + 1))
-            .all(|j| s.stiffness.get(i, j) == 0.0 && s.mass.get(i, j) == 0.0)
-    });
+    let (n_axial, decoupled) = axial_split(rail);
     let mut modes = Vec::new();
     if decoupled {
         for (range, kind) in [
@@ -95,6 +89,30 @@ pub fn rail_modes(rail: &RailModel) -> Result<Vec<Mode>, SolveError> {
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     Ok(modes)
+}
+
+/// The number of axial unknowns (numbered first), and whether they are decoupled from the
+/// bending ones (no stiffness or mass term between them).
+fn axial_split(rail: &RailModel) -> (usize, bool) {
+    let s = &rail.structure;
+    let n = s.stiffness.size();
+    let n_axial = (0..rail.mesh.n_nodes())
+        .filter(|&node| rail.dofs.equation(node, Dof::Axial).is_some())
+        .count();
+    let decoupled = (0..n_axial).all(|i| {
+        (n_axial..n.min(i + s.stiffness.bandwidth() + 1))
+            .all(|j| s.stiffness.get(i, j) == 0.0 && s.mass.get(i, j) == 0.0)
+    });
+    (n_axial, decoupled)
+}
+
+/// The number of bending modes [`rail_modes`] returns for `rail`, when it is known without the
+/// eigen-solve: the number of bending unknowns when bending and axial motion are decoupled (as
+/// in every rail rocs assembles); `None` when they couple (the modes are then classified by
+/// their shapes, after the solve).
+pub fn bending_mode_count(rail: &RailModel) -> Option<usize> {
+    let (n_axial, decoupled) = axial_split(rail);
+    decoupled.then(|| rail.structure.stiffness.size() - n_axial)
 }
 
 /// Pantograph natural frequencies \[Hz\]: free (no contact), and with the panhead held by the
@@ -164,5 +182,29 @@ mod tests {
             "{f0} {:?}",
             &bending[..31]
         );
+    }
+
+    /// The count known before the solve is the count the solve returns (602 on the reference
+    /// line: 30 spans × 10 elements, two bending unknowns at each of its 301 nodes).
+    #[test]
+    fn bending_mode_count_before_the_solve_is_the_solves() {
+        for spans in [30, 22, 3] {
+            let mut tree = crate::case::CaseTree::reference();
+            tree.set_assignment(&format!("line.n_spans={spans}"))
+                .unwrap();
+            tree.set_assignment("evaluation.first_span=1").unwrap();
+            tree.set_assignment("evaluation.last_span=2").unwrap();
+            let case = tree.build().unwrap();
+            let rail = RailModel::from_case(&case).unwrap();
+            let bending = rail_modes(&rail)
+                .unwrap()
+                .iter()
+                .filter(|m| m.kind == ModeKind::Bending)
+                .count();
+            assert_eq!(bending_mode_count(&rail), Some(bending), "{spans} spans");
+            if spans == 30 {
+                assert_eq!(bending, 602);
+            }
+        }
     }
 }
