@@ -28,7 +28,8 @@
 //! # Acceptance criteria
 //!
 //! Each statistic has an optional tolerance ([`Tolerance`]): relative (`|sim − meas| ≤ r |meas|`)
-//! or absolute (`|sim − meas| ≤ a`, in the statistic's unit). [`Criteria::defaults`] are:
+//! or absolute (`|sim − meas| ≤ a`, in the statistic's unit), `r` in
+//! `[0, MAX_RELATIVE_TOLERANCE]` and `a` in `[0, Tolerance::max_absolute]`. [`Criteria::defaults`] are:
 //! mean 10 %, σ 20 %, statistical maximum and minimum `Fm ± 3σ` 20 %, support uplift 20 %;
 //! maximum, minimum and contact loss are reported without a verdict. EN 50318:2018 sets its
 //! tolerances in the clause on comparison with line test measurements; the standard's text was
@@ -93,6 +94,21 @@ pub enum ValidationError {
         wanted: String,
         /// The header's names.
         available: String,
+    },
+    /// Occurs when the column to read appears more than once in the header (which one is meant
+    /// is ambiguous).
+    #[error("{path}: {role} column {column:?} appears more than once in the header (columns {first} and {second}); rename or remove one so that the column to read is unambiguous")]
+    DuplicateColumn {
+        /// The file.
+        path: String,
+        /// `position or time` or `force`.
+        role: &'static str,
+        /// The column name.
+        column: String,
+        /// First occurrence, 1-based.
+        first: usize,
+        /// Second occurrence, 1-based.
+        second: usize,
     },
     /// Occurs when the unit of the force column is neither given nor in its name.
     #[error("{path}: the unit of force column {column:?} is unknown: name it with a _N or _kN suffix or give the force unit (N or kN)")]
@@ -378,7 +394,21 @@ pub enum Tolerance {
     Absolute(f64),
 }
 
+/// Largest relative tolerance of a criterion: 10 (1000 %).
+pub const MAX_RELATIVE_TOLERANCE: f64 = 10.0;
+
 impl Tolerance {
+    /// Largest absolute tolerance of a criterion on `stat`, in its unit: [`MAX_RECORD_FORCE_N`]
+    /// for a force, 100 percentage points for the contact loss, 1 m for the support uplift.
+    /// A larger one would accept any pair of values.
+    pub fn max_absolute(stat: Statistic) -> f64 {
+        match stat {
+            Statistic::ContactLoss => 100.0,
+            Statistic::SupportUplift => 1.0,
+            _ => MAX_RECORD_FORCE_N,
+        }
+    }
+
     /// Whether `simulated` is within the tolerance of `measured`.
     pub fn accepts(self, measured: f64, simulated: f64) -> bool {
         let diff = (simulated - measured).abs();
@@ -432,14 +462,30 @@ impl Criteria {
         let mut criteria = Criteria::defaults();
         for (key, value) in table {
             let stat = known_statistic(&key, source_name)?;
+            // `{ relative = 1e308 }` as written, not with its 309 digits.
+            let shown = match &value {
+                toml::Value::Table(t) if t.len() == 1 => match t.iter().next() {
+                    Some((kind, toml::Value::Float(f))) => {
+                        format!("{{ {kind} = {} }}", crate::case::number(*f))
+                    }
+                    _ => value.to_string(),
+                },
+                _ => value.to_string(),
+            };
             let bad = |message: &str| ValidationError::BadEntry {
                 source_name: source_name.to_string(),
                 key: key.clone(),
-                value: value.to_string(),
+                value: shown.clone(),
                 message: message.to_string(),
             };
-            const FORM: &str =
-                "expected { relative = FRACTION }, { absolute = VALUE } or \"none\"; the value must be finite and >= 0";
+            let form = format!(
+                "expected {{ relative = FRACTION }} with FRACTION in [0, {}] (up to {} %), \
+{{ absolute = VALUE }} with VALUE in [0, {}] {}, or \"none\"",
+                crate::case::number(MAX_RELATIVE_TOLERANCE),
+                crate::case::number(MAX_RELATIVE_TOLERANCE * 100.0),
+                crate::case::number(Tolerance::max_absolute(stat)),
+                stat.unit()
+            );
             let tolerance = match &value {
                 toml::Value::String(s) if s == "none" => None,
                 toml::Value::Table(t) if t.len() == 1 => {
@@ -447,18 +493,21 @@ impl Criteria {
                     let v = match v {
                         toml::Value::Float(f) => *f,
                         toml::Value::Integer(i) => *i as f64,
-                        _ => return Err(bad(FORM)),
+                        _ => return Err(bad(&form)),
                     };
-                    if !(v.is_finite() && v >= 0.0) {
-                        return Err(bad(FORM));
+                    let (tolerance, max) = match kind.as_str() {
+                        "relative" => (Tolerance::Relative(v), MAX_RELATIVE_TOLERANCE),
+                        "absolute" => (Tolerance::Absolute(v), Tolerance::max_absolute(stat)),
+                        _ => return Err(bad(&form)),
+                    };
+                    // A tolerance beyond the bound accepts any pair of values (and a huge
+                    // relative one overflows to ±inf % when shown as a percentage).
+                    if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                        return Err(bad(&form));
                     }
-                    match kind.as_str() {
-                        "relative" => Some(Tolerance::Relative(v)),
-                        "absolute" => Some(Tolerance::Absolute(v)),
-                        _ => return Err(bad(FORM)),
-                    }
+                    Some(tolerance)
                 }
-                _ => return Err(bad(FORM)),
+                _ => return Err(bad(&form)),
             };
             criteria.tolerances.insert(stat, tolerance);
         }
@@ -788,7 +837,7 @@ pub fn parse_record(
                 .iter()
                 .find_map(|d| header.iter().position(|h| h == d)),
         };
-        found.ok_or_else(|| ValidationError::MissingColumn {
+        let i = found.ok_or_else(|| ValidationError::MissingColumn {
             path: path.clone(),
             role,
             wanted: match wanted {
@@ -796,7 +845,19 @@ pub fn parse_record(
                 None => format!("(tried {})", defaults.join(", ")),
             },
             available: available.clone(),
-        })
+        })?;
+        // A name twice in the header: which column is meant is ambiguous, refused rather than
+        // silently reading the first.
+        match header.iter().skip(i + 1).position(|h| *h == header[i]) {
+            Some(j) => Err(ValidationError::DuplicateColumn {
+                path: path.clone(),
+                role,
+                column: header[i].clone(),
+                first: i + 1,
+                second: i + j + 2,
+            }),
+            None => Ok(i),
+        }
     };
     let xi = find("position or time", &options.x_column, X_COLUMNS)?;
     let fi = find("force", &options.force_column, FORCE_COLUMNS)?;
@@ -1527,6 +1588,13 @@ mod tests {
             "std_N = { within = 0.2 }",
             "std_N = 0.2",
             "std_N = { relative = nan }",
+            "std_N = { relative = 1e308 }",
+            "std_N = { relative = 10.001 }",
+            "std_N = { absolute = 1e308 }",
+            "std_N = { absolute = 1.1e6 }",
+            "contact_loss_pct = { absolute = 101 }",
+            "max_support_uplift_m = { absolute = 2 }",
+            "max_support_uplift_m = { relative = inf }",
         ] {
             let err = Criteria::from_toml(bad, "c.toml").unwrap_err();
             assert!(
@@ -1534,6 +1602,50 @@ mod tests {
                 "{bad}: {err}"
             );
         }
+        // A relative tolerance that overflowed to "±inf %" in the table and validation.csv.
+        let err = Criteria::from_toml("std_N = { relative = 1e308 }", "c.toml").unwrap_err();
+        assert!(
+            err.to_string().contains(
+                "std_N = { relative = 1e308 }: expected { relative = FRACTION } with FRACTION in \
+[0, 10] (up to 1000 %), { absolute = VALUE } with VALUE in [0, 1000000] N"
+            ),
+            "{err}"
+        );
+        let err =
+            Criteria::from_toml("contact_loss_pct = { absolute = 101 }", "c.toml").unwrap_err();
+        assert!(err.to_string().contains("VALUE in [0, 100] %"), "{err}");
+        // The bounds themselves are allowed.
+        for (good, stat, tolerance) in [
+            (
+                "std_N = { relative = 10 }",
+                Statistic::Std,
+                Tolerance::Relative(10.0),
+            ),
+            (
+                "mean_N = { relative = 0 }",
+                Statistic::Mean,
+                Tolerance::Relative(0.0),
+            ),
+            (
+                "max_N = { absolute = 1e6 }",
+                Statistic::Max,
+                Tolerance::Absolute(1e6),
+            ),
+            (
+                "contact_loss_pct = { absolute = 100 }",
+                Statistic::ContactLoss,
+                Tolerance::Absolute(100.0),
+            ),
+            (
+                "max_support_uplift_m = { absolute = 1 }",
+                Statistic::SupportUplift,
+                Tolerance::Absolute(1.0),
+            ),
+        ] {
+            let c = Criteria::from_toml(good, "c.toml").unwrap();
+            assert_eq!(c.tolerances[&stat], Some(tolerance), "{good}");
+        }
+        assert_eq!(Tolerance::Relative(10.0).describe("N"), "±1000 %");
     }
 
     #[test]
@@ -1569,6 +1681,72 @@ mod tests {
         assert!(MeasuredTable::from_toml("speed_kmh = 120", "m.toml").is_err());
         assert!(MeasuredTable::from_toml("std_N = -1", "m.toml").is_err());
         assert!(MeasuredTable::from_toml("contact_loss_pct = 120", "m.toml").is_err());
+    }
+
+    /// A duplicated name among the columns read is refused, naming it and where it occurs
+    /// (the first of the two used to be read silently); other duplicated names do not matter.
+    #[test]
+    fn a_duplicated_column_to_read_is_refused_by_name() {
+        let rows = "0,1,2\n1,1,2\n2,1,2\n3,1,2\n";
+        for (header, options, role, column, first, second) in [
+            (
+                "position_m,force_N,force_N",
+                RecordOptions::default(),
+                "force",
+                "force_N",
+                2,
+                3,
+            ),
+            (
+                "position_m,force_N,position_m",
+                RecordOptions::default(),
+                "position or time",
+                "position_m",
+                1,
+                3,
+            ),
+            (
+                "x,f_N,x",
+                RecordOptions {
+                    x_column: Some("x".into()),
+                    force_column: Some("f_N".into()),
+                    ..Default::default()
+                },
+                "position or time",
+                "x",
+                1,
+                3,
+            ),
+        ] {
+            let e = parse_record(&format!("{header}\n{rows}"), "r.csv", &options).unwrap_err();
+            assert!(
+                matches!(&e, ValidationError::DuplicateColumn { role: r, column: c, first: a, second: b, .. }
+                    if *r == role && c == column && *a == first && *b == second),
+                "{header}: {e}"
+            );
+            assert!(e.is_input_error());
+            assert!(
+                e.to_string()
+                    .contains(&format!("{column:?} appears more than once")),
+                "{e}"
+            );
+        }
+        let r = parse_record(
+            &format!("position_m,force_N,note\n{}", rows.replace(",2\n", ",a\n")),
+            "r.csv",
+            &RecordOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(r.force_column, "force_N");
+        let r = parse_record(
+            &format!(
+                "position_m,force_N,note,note\n{}",
+                rows.replace(",2\n", ",a,b\n")
+            ),
+            "r.csv",
+            &RecordOptions::default(),
+        );
+        assert!(r.is_ok(), "{r:?}");
     }
 
     #[test]

@@ -560,3 +560,187 @@ fn an_endless_input_file_is_refused_at_its_size_cap() {
         assert!(!dir.join("res").exists(), "{args:?}: wrote outputs");
     }
 }
+
+/// Runs a bad command in a fresh folder holding `files` and checks: exit status 2, every one of
+/// `needles` in the error, nothing on standard output, nothing written in the folder.
+fn refused(name: &str, args: &[&str], files: &[(&str, &str)], needles: &[&str]) {
+    let dir = scratch(name);
+    for (f, text) in files {
+        std::fs::write(dir.join(f), text).unwrap();
+    }
+    let before = std::fs::read_dir(&dir).unwrap().count();
+    let o = rocs(args, &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{name}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{name}: `{needle}` not in {stderr}"
+        );
+    }
+    assert!(
+        o.stdout.is_empty(),
+        "{name}: work done: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        before,
+        "{name}: wrote outputs"
+    );
+}
+
+/// A measured record whose header names the column to read twice is refused, naming it
+/// (the first of the two used to be read silently).
+#[test]
+fn validate_refuses_a_duplicated_column_in_the_record() {
+    let rows: String = (0..3000)
+        .map(|i| format!("{},100,90\n", i as f64 * 0.05))
+        .collect();
+    for (name, header, column, at) in [
+        (
+            "dup_force",
+            "position_m,force_N,force_N",
+            "force column \"force_N\"",
+            "columns 2 and 3",
+        ),
+        (
+            "dup_position",
+            "position_m,force_N,position_m",
+            "position or time column \"position_m\"",
+            "columns 1 and 3",
+        ),
+    ] {
+        refused(
+            name,
+            &[
+                "validate",
+                "--speed",
+                "120",
+                "--measured",
+                "m.csv",
+                "--out",
+                "res",
+            ],
+            &[("m.csv", &format!("{header}\n{rows}"))],
+            &["m.csv", column, "appears more than once", at],
+        );
+    }
+}
+
+/// A tolerance beyond its range is refused before the simulation, naming the key, the value
+/// and the ranges (`{ relative = 1e308 }` used to be shown as `±inf %` in validation.csv).
+#[test]
+fn validate_refuses_a_tolerance_out_of_its_range() {
+    let table = "speed_kmh = 120\nmean_N = 110\nstd_N = 15\n";
+    for (name, criterion, needles) in [
+        (
+            "tolerance_relative",
+            "std_N = { relative = 1e308 }",
+            &[
+                "c.toml: std_N = { relative = 1e308 }",
+                "FRACTION in [0, 10] (up to 1000 %)",
+            ][..],
+        ),
+        (
+            "tolerance_absolute",
+            "contact_loss_pct = { absolute = 1e308 }",
+            &[
+                "contact_loss_pct = { absolute = 1e308 }",
+                "VALUE in [0, 100] %",
+            ][..],
+        ),
+    ] {
+        refused(
+            name,
+            &[
+                "validate",
+                "--measured",
+                "m.toml",
+                "--criteria",
+                "c.toml",
+                "--out",
+                "res",
+            ],
+            &[("m.toml", table), ("c.toml", criterion)],
+            needles,
+        );
+    }
+}
+
+/// `optimize --weights` without `--joint` was silently ignored, and a budget or a number of
+/// seeds without bound ran without end: each is refused before any simulation, by name.
+#[test]
+fn optimize_refuses_weights_without_joint_and_unbounded_counts() {
+    let base = ["optimize", "--speed", "120", "--out", "res"];
+    for (name, extra, needles) in [
+        (
+            "weights_without_joint",
+            &["--weights", "1"][..],
+            &["--weights", "--joint"][..],
+        ),
+        (
+            "budget_too_large",
+            &["--budget", "1000000000"][..],
+            &["`budget` = 1000000000: must be at most 10000"][..],
+        ),
+        (
+            "repeats_too_large",
+            &["--repeats", "1000000"][..],
+            &["`repeats` = 1000000: must be in 1..=100"][..],
+        ),
+    ] {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        refused(name, &args, &[], needles);
+    }
+    // The bounds are stated in --help.
+    let help = ok(rocs(&["optimize", "--help"], &scratch("optimize_help")));
+    assert!(
+        help.contains("1 to 10000")
+            && help.contains("1 to 100:")
+            && help.contains("only with --joint"),
+        "{help}"
+    );
+}
+
+/// `modes --json` naming a folder used to compute and print, then fail on the write (exit 1);
+/// `--count` beyond the rail's modes listed fewer, silently. Both are refused before the
+/// eigen-solve, by name.
+#[test]
+fn modes_refuses_a_json_folder_and_a_count_beyond_the_rails_modes() {
+    let short = ["modes", "--speed", "120", "--set", "line.n_spans=22"];
+    for (name, extra, needles) in [
+        (
+            "modes_json_dot",
+            &["--json", "."][..],
+            &["--json .: is a folder, not a file name"][..],
+        ),
+        (
+            "modes_json_parent_file",
+            &["--json", "afile/m.json"][..],
+            &["--json afile/m.json: cannot be created, its parent afile is not a folder"][..],
+        ),
+        (
+            "modes_count",
+            &["--count", "10000"][..],
+            &[
+                "`count` = 10000: must be in 1..=442",
+                "has 442 bending modes",
+            ][..],
+        ),
+        (
+            "modes_count_one_over",
+            &["--count", "443"][..],
+            &["`count` = 443: must be in 1..=442"][..],
+        ),
+    ] {
+        let args: Vec<&str> = short.iter().chain(extra).copied().collect();
+        refused(name, &args, &[("afile", "mine")], needles);
+    }
+    // All of them may be listed.
+    let dir = scratch("modes_count_all");
+    let mut args = short.to_vec();
+    args.extend(["--count", "442"]);
+    let out = ok(rocs(&args, &dir));
+    assert!(out.contains("first 442 bending modes"), "{out}");
+}
