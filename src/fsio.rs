@@ -87,13 +87,7 @@ pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
 /// for `dir`, and that none of `files` exists as a folder, which a file cannot replace.
 pub fn check_output_files(dir: &Path, files: &[PathBuf]) -> Result<(), OutputFolderError> {
     check_output_folder(dir)?;
-    check_output_file(files)
-}
-
-/// Checks, writing nothing, that none of `files` exists as a folder (through a symbolic link
-/// too), which a file cannot replace. A device or a pipe is written through
-/// ([`write_atomic_with`]).
-pub fn check_output_file(files: &[PathBuf]) -> Result<(), OutputFolderError> {
+    // (`is_dir` follows a symbolic link; a device or a pipe is written through.)
     match files.iter().find(|f| f.is_dir()) {
         Some(f) => Err(OutputFolderError::FolderInTheWay(f.clone())),
         None => Ok(()),
