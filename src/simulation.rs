@@ -470,16 +470,12 @@ pub fn check_discretisation(
 ) -> Result<DiscretisationCheck, SimulationError> {
     let dt = case.time_step(speed_kmh);
     let per = case.line.elements_per_span;
-    let variant =
-        |time_step: f64, elements_per_span: usize| -> Result<SpeedSummary, SimulationError> {
-            let finer = case
-                .tree()
-                .with_discretisation(time_step, elements_per_span)?;
-            Ok(run(&finer, speed_kmh)?.summary)
-        };
+    // Both finer cases built before any run: one past a size limit is bad input, found in
+    // microseconds (it was found after the base run, seconds in; the Python audit of session 14).
+    let (half_case, double_case) = finer_cases(case, speed_kmh)?;
     let base = run(case, speed_kmh)?.summary;
-    let half_step = variant(dt / 2.0, per)?;
-    let double_mesh = variant(dt, 2 * per)?;
+    let half_step = run(&half_case, speed_kmh)?.summary;
+    let double_mesh = run(&double_case, speed_kmh)?.summary;
     type Statistic = fn(&SpeedSummary) -> f64;
     let pick: [(&str, Statistic); 4] = [
         ("std_N", |s| s.statistics.std),
@@ -521,6 +517,30 @@ pub fn simulate(case: &Case) -> Result<Vec<Run>, SpeedError> {
     run_speeds(case, &case.simulation.speeds_kmh)
 }
 
+/// The two finer cases [`check_discretisation`] runs at `speed_kmh`: half the time step, and
+/// twice the elements per span. An error when one is not a valid case (past a size limit).
+fn finer_cases(case: &Case, speed_kmh: f64) -> Result<(Case, Case), SimulationError> {
+    let (dt, per) = (case.time_step(speed_kmh), case.line.elements_per_span);
+    let finer = |time_step: f64, elements_per_span: usize| {
+        case.tree()
+            .with_discretisation(time_step, elements_per_span)
+            .map_err(|e| SimulationError::Case(Box::new(e)))
+    };
+    Ok((finer(dt / 2.0, per)?, finer(dt, 2 * per)?))
+}
+
+/// Checks, running nothing, that [`check_speeds`] can refine `case` at each of its speeds: the
+/// check of the input `rocs simulate --check-discretisation` makes before its runs.
+pub fn check_discretisation_input(case: &Case) -> Result<(), SpeedError> {
+    for &v in &case.simulation.speeds_kmh {
+        finer_cases(case, v).map_err(|source| SpeedError {
+            speed_kmh: Some(v),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
 /// [`check_discretisation`] at every speed of the case, in parallel.
 pub fn check_speeds(case: &Case) -> Result<Vec<DiscretisationCheck>, SpeedError> {
     use rayon::prelude::*;
@@ -546,17 +566,19 @@ pub struct SpeedError {
 }
 
 impl SpeedError {
-    /// Whether the input is at fault (exit status 2): never, a simulation that fails is a
-    /// failure of the run (blow-up, solver), the case having been validated.
+    /// Whether the input is at fault (exit status 2): only when a variant of the case is not a
+    /// valid case ([`SimulationError::is_input_error`]); a simulation that fails is a failure
+    /// of the run (blow-up, solver), the case having been validated.
     pub fn is_input_error(&self) -> bool {
-        false
+        self.source.is_input_error()
     }
 }
 
 impl SimulationError {
-    /// Whether the input is at fault (exit status 2) rather than the run (exit status 1).
+    /// Whether the input is at fault (exit status 2) rather than the run (exit status 1): a
+    /// variant of the case that is not a valid case.
     pub fn is_input_error(&self) -> bool {
-        false
+        matches!(self, SimulationError::Case(_))
     }
 }
 

@@ -153,6 +153,33 @@ fn rejected(name: &str, args: &[&str], files: &[(&str, &str)], needle: &str) {
 }
 
 #[test]
+fn a_discretisation_check_past_a_size_limit_is_refused_before_any_run() {
+    // The Python audit of session 14: the runs at the speed went first (10 s), then exit 1.
+    let start = std::time::Instant::now();
+    rejected(
+        "check_limit",
+        &[
+            "--check-discretisation",
+            "--speed",
+            "0.00768",
+            "--set",
+            "line.n_spans=2",
+            "--set",
+            "evaluation.first_span=1",
+            "--set",
+            "evaluation.last_span=2",
+            "--set",
+            "line.elements_per_span=2",
+            "--set",
+            "simulation.time_step=0.0005",
+        ],
+        &[],
+        "finer discretisation for the check: `simulation.time_step` = 0.00025: too small",
+    );
+    assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+}
+
+#[test]
 fn non_positive_or_non_finite_values_are_rejected_by_name() {
     rejected(
         "mass",

@@ -189,7 +189,11 @@ pub fn check_discretisation<'py>(
     let case = case_at_speed(case, speed_kmh)?;
     let check = py
         .detach(|| simulation::check_discretisation(&case, speed_kmh))
-        .map_err(|e| errors::simulation(speed_kmh, e))?;
+        .map_err(|e| match e {
+            // A finer case past a size limit: bad input, raised before any run.
+            simulation::SimulationError::Case(c) => errors::case(*c),
+            e => errors::simulation(speed_kmh, e),
+        })?;
     let out = crate::convert::to_python(py, &check)?;
     out.set_item("advice", check.advice())?;
     Ok(out)

@@ -103,3 +103,17 @@ def test_a_bool_speed_is_a_type_error(speed):
         rocs.simulate(None, speed)
     with pytest.raises(TypeError, match="speed_kmh"):
         rocs.check_discretisation(None, speed)
+
+
+def test_check_discretisation_refuses_a_finer_case_past_a_limit_before_any_run():
+    # The Python audit of session 14: the base run (10 s) ran first, then a SimulationError
+    # about an input limit of the half-step case.
+    import time
+
+    case = rocs.Case.reference()
+    case.update({"line.n_spans": 2, "evaluation.first_span": 1, "evaluation.last_span": 2,
+                 "line.elements_per_span": 2, "simulation.time_step": 0.0005})
+    start = time.perf_counter()
+    with pytest.raises(rocs.CaseError, match=r"simulation.time_step.*too small"):
+        rocs.check_discretisation(case, 0.00768)
+    assert time.perf_counter() - start < 2.0

@@ -45,6 +45,9 @@ pub struct SimulateArgs {
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let case = args.case.build(&args.speed)?;
     rocs::fsio::check_output_files(&args.out, &files::files(&args.out, &case, !args.no_plots))?;
+    if args.check_discretisation {
+        simulation::check_discretisation_input(&case)?;
+    }
     let start = std::time::Instant::now();
     let runs = simulation::simulate(&case)?;
     let mut summary = Summary::new(&case, &runs);
