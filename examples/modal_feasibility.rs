@@ -197,26 +197,23 @@ fn lanczos(
     mv.iter_mut().for_each(|x| *x /= norm);
     // The basis and its M-products as the columns of dense matrices, so that the
     // reorthogonalisation is two matrix-vector products (faer) instead of k dot products.
-    let cap = n;
-    let (mut qm, mut mqm) = (
-        faer::Mat::<f64>::zeros(n, cap),
-        faer::Mat::<f64>::zeros(n, cap),
-    );
-    let mut coef = faer::Col::<f64>::zeros(cap);
+    // At most n steps: the last one (k = n) returns before its vector would be stored.
+    let (mut qm, mut mqm) = (faer::Mat::<f64>::zeros(n, n), faer::Mat::<f64>::zeros(n, n));
+    let mut coef = faer::Col::<f64>::zeros(n);
     let push = |mat: &mut faer::Mat<f64>, j: usize, x: &[f64]| {
         mat.col_mut(j).iter_mut().zip(x).for_each(|(a, b)| *a = *b);
     };
     push(&mut qm, 0, &v);
     push(&mut mqm, 0, &mv);
-    let (mut q, mut mq) = (vec![v], vec![mv]);
+    // M q_j of the newest basis vector.
+    let mut mq_last = mv;
     let (mut alpha, mut beta): (Vec<f64>, Vec<f64>) = (vec![], vec![]);
     let mut previous: Vec<f64> = vec![];
     loop {
-        let j = q.len() - 1;
-        let mut w = mq[j].clone();
+        let mut w = mq_last.clone();
         factor.solve_in_place(&mut w);
-        alpha.push(dot(&w, &mq[j]));
-        let k = j + 1;
+        alpha.push(dot(&w, &mq_last));
+        let k = alpha.len();
         for _ in 0..2 {
             use faer::linalg::matmul::matmul;
             use faer::{Accum, Par};
@@ -292,13 +289,9 @@ fn lanczos(
         }
         beta.push(b);
         w.iter_mut().for_each(|x| *x /= b);
-        let mw: Vec<f64> = mw.iter().map(|x| x / b).collect();
-        if k < cap {
-            push(&mut qm, k, &w);
-            push(&mut mqm, k, &mw);
-        }
-        q.push(w);
-        mq.push(mw);
+        mq_last = mw.iter().map(|x| x / b).collect();
+        push(&mut qm, k, &w);
+        push(&mut mqm, k, &mq_last);
     }
 }
 

@@ -73,13 +73,22 @@ pub fn check_output_folder(dir: &Path) -> Result<(), OutputFolderError> {
             Err(OutputFolderError::NotAFolder(dir.to_path_buf()))
         };
     }
-    match dir.ancestors().skip(1).find(|a| a.exists()) {
-        Some(parent) if !parent.is_dir() => Err(OutputFolderError::ParentNotAFolder(
+    match blocking_parent(dir) {
+        Some(parent) => Err(OutputFolderError::ParentNotAFolder(
             dir.to_path_buf(),
             parent.to_path_buf(),
         )),
-        _ => Ok(()),
+        None => Ok(()),
     }
+}
+
+/// The nearest existing parent of `path` when it is not a folder (so that `path` cannot be
+/// created under it).
+fn blocking_parent(path: &Path) -> Option<&Path> {
+    path.ancestors()
+        .skip(1)
+        .find(|a| a.exists())
+        .filter(|parent| !parent.is_dir())
 }
 
 /// Checks, before any run and writing nothing, that `dir` can receive a command's `files`
@@ -106,13 +115,13 @@ pub fn check_output_file(option: &str, path: &Path) -> Result<(), OutputFolderEr
     if path.is_dir() || path.file_name().is_none() {
         return Err(not_a_file());
     }
-    match path.ancestors().skip(1).find(|a| a.exists()) {
-        Some(parent) if !parent.is_dir() => Err(OutputFolderError::FileParentNotAFolder {
+    match blocking_parent(path) {
+        Some(parent) => Err(OutputFolderError::FileParentNotAFolder {
             option: option.to_string(),
             path: path.to_path_buf(),
             parent: parent.to_path_buf(),
         }),
-        _ => Ok(()),
+        None => Ok(()),
     }
 }
 

@@ -34,11 +34,7 @@ self-referential?); a case value is at most a list of tables of lists"
     }
     // A NumPy complex, timedelta or datetime converts to a number through `tolist()` or
     // `__float__` (a timedelta64(180000) set 180000.0, the Python audit of session 14).
-    let kind = value
-        .getattr("dtype")
-        .and_then(|d| d.getattr("kind"))
-        .and_then(|k| k.extract::<String>());
-    if let Ok(kind) = kind {
+    if let Some(kind) = numpy_kind(value) {
         if matches!(kind.as_str(), "c" | "m" | "M" | "V") {
             return Err(PyTypeError::new_err(format!(
                 "`{path}` = {}: cannot use a NumPy value of kind {kind:?} ({}) in a case \
@@ -105,6 +101,16 @@ list or dict)",
     )))
 }
 
+/// The NumPy kind (`value.dtype.kind`: "f", "i", "c", "m", …) of a NumPy scalar or array,
+/// `None` for anything else.
+fn numpy_kind(value: &Bound<'_, PyAny>) -> Option<String> {
+    value
+        .getattr("dtype")
+        .and_then(|d| d.getattr("kind"))
+        .and_then(|k| k.extract::<String>())
+        .ok()
+}
+
 /// Whether `value` is a Python or NumPy bool (an int to Python, but never a number here).
 fn is_bool(value: &Bound<'_, PyAny>) -> bool {
     value.is_instance_of::<PyBool>()
@@ -126,11 +132,7 @@ pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     // A NumPy scalar converts through `__float__` whatever its kind: a complex lost its
     // imaginary part (with only a warning) and a timedelta became its count of units (the
     // Python audit of session 14). Only integer and floating kinds are numbers here.
-    let kind = value
-        .getattr("dtype")
-        .and_then(|d| d.getattr("kind"))
-        .and_then(|k| k.extract::<String>());
-    if let Ok(kind) = kind {
+    if let Some(kind) = numpy_kind(value) {
         if !matches!(kind.as_str(), "f" | "i" | "u") {
             return Err(PyTypeError::new_err(format!(
                 "{name} = {}: expected a real number, got {} (NumPy kind {kind:?})",
