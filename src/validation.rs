@@ -110,6 +110,16 @@ pub enum ValidationError {
         /// Second occurrence, 1-based.
         second: usize,
     },
+    /// Occurs when one column is chosen as both the position (or time) and the force.
+    #[error("{path}: column {column:?} is chosen as both the position or time column and the force column; they must be two different columns of the header ({available})")]
+    SameColumn {
+        /// The file.
+        path: String,
+        /// The column name.
+        column: String,
+        /// The header's names.
+        available: String,
+    },
     /// Occurs when the unit of the force column is neither given nor in its name.
     #[error("{path}: the unit of force column {column:?} is unknown: name it with a _N or _kN suffix or give the force unit (N or kN)")]
     UnknownUnit {
@@ -243,6 +253,17 @@ pub enum ValidationError {
     /// Occurs when the requested speed is not one of the case's speeds.
     #[error("speed {speed_kmh} km/h is not a speed of the case; the case has: {available} km/h")]
     UnknownSpeed {
+        /// Requested speed [km/h].
+        speed_kmh: f64,
+        /// The case's speeds.
+        available: String,
+    },
+    /// Occurs when the requested speed is not a number > 0 (NaN, infinite, zero or negative).
+    #[error(
+        "the speed of the measurement is {speed_kmh} km/h: it must be a finite number > 0 km/h, \
+         one of the case's: {available}"
+    )]
+    BadSpeed {
         /// Requested speed [km/h].
         speed_kmh: f64,
         /// The case's speeds.
@@ -861,6 +882,14 @@ pub fn parse_record(
     };
     let xi = find("position or time", &options.x_column, X_COLUMNS)?;
     let fi = find("force", &options.force_column, FORCE_COLUMNS)?;
+    if xi == fi {
+        // It would compare the force with itself as its abscissa: refused, not guessed.
+        return Err(ValidationError::SameColumn {
+            path,
+            column: header[xi].clone(),
+            available,
+        });
+    }
     let x_column = header[xi].clone();
     let force_column = header[fi].clone();
     let force_unit = match (options.force_unit, ForceUnit::of_name(&force_column)) {
@@ -977,6 +1006,12 @@ pub fn choose_speed(
         Measured::Table(t) => t.speed_kmh,
         Measured::Record(_) => None,
     };
+    if let Some(v) = requested_kmh.filter(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(ValidationError::BadSpeed {
+            speed_kmh: v,
+            available,
+        });
+    }
     let speed = match (requested_kmh, table_speed) {
         (Some(g), Some(t)) if g != t => {
             return Err(ValidationError::SpeedConflict {

@@ -655,6 +655,88 @@ fn validate_refuses_a_duplicated_column_in_the_record() {
     }
 }
 
+/// `--x-column` and `--force-column` naming one column read the force as its own abscissa
+/// (refused now), and a NaN speed of the measurement got "speed NaN km/h is not a speed of the
+/// case" with no word of what a speed must be; both refused, by name, before any work.
+#[test]
+fn validate_refuses_one_column_for_both_and_a_speed_that_is_not_a_number() {
+    let rows: String = (0..3000)
+        .map(|i| format!("{},100\n", i as f64 * 0.05))
+        .collect();
+    let record = format!("position_m,force_N\n{rows}");
+    let files = [("m.csv", record.as_str())];
+    refused(
+        "same_column",
+        &[
+            "validate",
+            "--speed",
+            "120",
+            "--measured",
+            "m.csv",
+            "--x-column",
+            "force_N",
+            "--force-column",
+            "force_N",
+            "--out",
+            "res",
+        ],
+        &files,
+        &[
+            "m.csv",
+            "\"force_N\"",
+            "both the position or time column and the force column",
+        ],
+    );
+    for (name, args) in [
+        (
+            "validate_nan_speed",
+            &[
+                "validate",
+                "--speed",
+                "nan",
+                "--measured",
+                "m.csv",
+                "--out",
+                "res",
+            ][..],
+        ),
+        (
+            "reproduce_nan_speed",
+            &[
+                "reproduce",
+                "--measured",
+                "m.csv",
+                "--measured-speed",
+                "NaN",
+                "--out",
+                "res",
+            ][..],
+        ),
+        (
+            "validate_zero_speed",
+            &[
+                "validate",
+                "--speed",
+                "0",
+                "--measured",
+                "m.csv",
+                "--out",
+                "res",
+            ][..],
+        ),
+    ] {
+        refused(
+            name,
+            args,
+            &files,
+            &[
+                "must be a finite number > 0 km/h",
+                "one of the case's: 90, 120, 150",
+            ],
+        );
+    }
+}
+
 /// A tolerance beyond its range is refused before the simulation, naming the key, the value
 /// and the ranges (`{ relative = 1e308 }` used to be shown as `±inf %` in validation.csv).
 #[test]

@@ -198,7 +198,11 @@ fn torn_last_line_is_cut_but_corrupt_or_foreign_journals_are_refused_untouched()
         &["--resume", "--set", "pantograph.static_force=100"],
     );
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("belongs to another study"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("belongs to another study"), "{stderr}");
+    // Both slices are named in words (it printed `None` for a journal of the whole study).
+    assert!(stderr.matches("the whole study").count() == 2, "{stderr}");
+    assert!(!stderr.contains("None"), "{stderr}");
     assert_eq!(read(journal.clone()), text);
 
     // Not a journal at all.

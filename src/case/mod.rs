@@ -1690,6 +1690,14 @@ fn validate_supports(s: &file::SupportsFile, n_spans: usize) -> Result<Vec<Suppo
                 "each support may be overridden once",
             ));
         }
+        if o.stiffness.is_none() && o.mass.is_none() && o.damping.is_none() {
+            // An override that changes nothing is most likely a misspelt or forgotten field.
+            return Err(CaseError::range(
+                field,
+                format!("{{ index = {index} }}"),
+                "an override gives at least one of stiffness, mass, damping",
+            ));
+        }
         let target = &mut supports[index];
         if let Some(k) = o.stiffness {
             target.stiffness = positive(&format!("{field}.stiffness"), k)?;
@@ -1720,6 +1728,22 @@ mod tests {
         );
         assert!((case.supports[0].mass - 0.8667).abs() < 1e-3);
         assert_eq!(case.evaluation_window(), (80.0, 160.0));
+    }
+
+    #[test]
+    fn a_support_override_that_changes_nothing_is_refused() {
+        let mut t = CaseTree::reference();
+        t.set_assignment("supports.overrides=[{index=3}]").unwrap();
+        let e = t.build().unwrap_err().to_string();
+        assert!(e.contains("supports.overrides[0]"), "{e}");
+        assert!(e.contains("{ index = 3 }"), "{e}");
+        assert!(
+            e.contains("at least one of stiffness, mass, damping"),
+            "{e}"
+        );
+        t.set_assignment("supports.overrides=[{index=3, damping=0}]")
+            .unwrap();
+        assert!(t.build().is_ok());
     }
 
     #[test]

@@ -83,6 +83,14 @@ impl Shard {
     pub fn contains(&self, job: usize) -> bool {
         job % self.count == self.index
     }
+
+    /// The slice a journal holds, in words for messages: `shard K/N` or `the whole study`.
+    pub fn describe(shard: Option<Shard>) -> String {
+        match shard {
+            Some(s) => format!("shard {}/{}", s.index, s.count),
+            None => "the whole study".into(),
+        }
+    }
 }
 
 /// The first line of a journal.
@@ -566,8 +574,14 @@ where
             return Err(journal_error(
                 &path,
                 format!(
-                    "belongs to another study (fingerprint {} {:?}, this one {} {:?}); it was left untouched — use another --out",
-                    old.header.fingerprint, old.header.shard, header.fingerprint, header.shard
+                    "belongs to another study (fingerprint {}, {} jobs, {}; this one {}, {} jobs, {}); \
+                     it was left untouched — use another --out",
+                    old.header.fingerprint,
+                    old.header.jobs,
+                    Shard::describe(old.header.shard),
+                    header.fingerprint,
+                    header.jobs,
+                    Shard::describe(header.shard)
                 ),
             ));
         }

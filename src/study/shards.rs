@@ -69,11 +69,12 @@ pub fn status(dir: &Path, count: usize, fingerprint: &str) -> Result<Vec<ShardSt
             return Err(StudyError::Journal {
                 path: path.display().to_string(),
                 message: format!(
-                    "belongs to another study (fingerprint {}, shard {:?}) than the one given \
-                     (fingerprint {fingerprint}, shard {index}/{count}): give the same study \
+                    "belongs to another study (fingerprint {}, {}) than the one given \
+                     (fingerprint {fingerprint}, {}): give the same study \
                      settings as when it was submitted, or another output directory",
                     h.fingerprint,
-                    h.shard.map(|s| format!("{}/{}", s.index, s.count)),
+                    batch::Shard::describe(h.shard),
+                    batch::Shard::describe(Some(shard)),
                 ),
             });
         }
