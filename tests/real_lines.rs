@@ -855,6 +855,69 @@ fn bad_profiles_are_rejected_with_exit_status_2_and_nothing_written() {
     }
 }
 
+/// A measured profile with a 16.8 mm wave (50 µm) on a long one: at 120 km/h and the automatic
+/// 0.5 ms step the contact reads it every 16.7 mm, as a 2.1 m wave inside the 20 Hz band
+/// (docs/model.md, "Contact-surface irregularity"), so the case is refused, exit 2, nothing
+/// written, with the step that resolves it (0.25 ms: 8.3 mm of travel, the wave then below
+/// the sampling's Nyquist limit and outside the band). At 40 km/h (5.6 mm of travel) it is
+/// resolved, and so is the example's worn wire at every speed the docs claim.
+#[test]
+fn a_measured_profile_that_aliases_into_the_band_is_refused() {
+    let dir = scratch("real_lines_aliasing_profile");
+    let rows: String = (0..=120_500)
+        .map(|i| {
+            let x = i as f64 * 0.002;
+            let h = 3e-4 * (2.0 * PI * x / 37.0).sin() + 5e-5 * (2.0 * PI * x / 0.0168).sin();
+            format!("{x},{h:e}\n")
+        })
+        .collect();
+    std::fs::write(dir.join("rippled.csv"), format!("x_m,height_m\n{rows}")).unwrap();
+    std::fs::write(
+        dir.join("case.toml"),
+        "[irregularity]\nprofile = \"rippled.csv\"\n",
+    )
+    .unwrap();
+    let out = rocs(
+        &[
+            "simulate",
+            "--case",
+            "case.toml",
+            "--speed",
+            "120",
+            "--out",
+            "res",
+        ],
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    for needle in [
+        "`irregularity.profile` = a profile with",
+        "at 120 km/h",
+        "aliases into the band as",
+        "a time step of 0.00025 s resolves it",
+    ] {
+        assert!(stderr.contains(needle), "`{needle}` not in {stderr}");
+    }
+    assert!(!dir.join("res").exists(), "outputs written");
+
+    let build = |speed: &str, step: &str| {
+        let mut t = CaseTree::from_file(&dir.join("case.toml")).unwrap();
+        t.set_assignment(&format!("simulation.speeds_kmh=[{speed}]"))
+            .unwrap();
+        t.set_assignment(&format!("simulation.time_step={step}"))
+            .unwrap();
+        t.build()
+    };
+    assert!(build("120", "2.5e-4").is_ok());
+    assert!(build("40", "\"auto\"").is_ok());
+    let mut worn =
+        CaseTree::from_file(std::path::Path::new("examples/cases/worn_wire.toml")).unwrap();
+    worn.set_assignment("simulation.speeds_kmh=[40, 60, 90, 120, 150, 200, 250]")
+        .unwrap();
+    assert!(worn.build().is_ok());
+}
+
 #[test]
 fn every_new_scalar_is_reachable_with_set() {
     let mut t = CaseTree::reference();

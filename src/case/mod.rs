@@ -266,12 +266,81 @@ impl Irregularity {
             r += a * (TAU * x / l + phase).sin();
         }
         if let Some((xs, hs)) = &self.profile {
-            let i = xs.partition_point(|&p| p <= x).clamp(1, xs.len() - 1);
-            let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
-            r += hs[i - 1] + t * (hs[i] - hs[i - 1]);
+            r += real_line::interpolate(xs, hs, x);
         }
         r
     }
+}
+
+/// Most a measured profile's aliases may add to its content in the filter's band, relative
+/// (the 0.5 % the default discretisation keeps) ...
+pub const PROFILE_ALIAS_RELATIVE: f64 = 0.005;
+/// ... or in absolute terms \[m\] RMS (0.1 µm: below a survey's accuracy; through a contact
+/// stiffness of 1e5 N/m, 0.01 N).
+pub const PROFILE_ALIAS_FLOOR_M: f64 = 1e-7;
+
+/// Refuses a measured profile whose content shorter than two steps of travel aliases into the
+/// filter's band at speed `v` \[km/h\] with the step `step` \[s\] (docs/model.md,
+/// "Contact-surface irregularity"), naming the step that would resolve it if one of up to 64
+/// times shorter does.
+fn profile_aliasing_check(
+    xs: &[f64],
+    hs: &[f64],
+    length: f64,
+    v: f64,
+    step: f64,
+    time_step: TimeStep,
+    filter_cutoff: f64,
+) -> Result<(), CaseError> {
+    let band_per_m = filter_cutoff / (v / 3.6);
+    let at = |dt: f64| real_line::profile_aliasing(xs, hs, length, v / 3.6 * dt, band_per_m);
+    let too_much = |a: &real_line::ProfileAliasing| {
+        a.aliased_m > PROFILE_ALIAS_FLOOR_M && a.aliased_m > PROFILE_ALIAS_RELATIVE * a.band_m
+    };
+    let a = at(step);
+    if !too_much(&a) {
+        return Ok(());
+    }
+    let micrometres = |m: f64| match m > 0.0 {
+        true => number(three_digits(1e6 * m, f64::round)),
+        false => "0".into(),
+    };
+    let remedy = match (1..=6)
+        .map(|k| step / f64::from(1u32 << k))
+        .find(|&dt| !too_much(&at(dt)))
+    {
+        Some(dt) => format!("a time step of {} s resolves it", number(dt)),
+        None => "no time step down to 1/64 of this one resolves it".into(),
+    };
+    Err(CaseError::range(
+        "irregularity.profile",
+        format!(
+            "a profile with {} µm RMS in the {} Hz band at {} km/h",
+            micrometres(a.band_m),
+            number(filter_cutoff),
+            number(v)
+        ),
+        &format!(
+            "its content shorter than two steps of travel, {} m at the time step {} s{}, \
+aliases into the band as {} µm RMS, more than {} % of the profile's own and more than {} µm: \
+low-pass (smooth) the profile to wavelengths above {} m first, or give a smaller \
+simulation.time_step; {remedy}",
+            number(three_digits(2.0 * v / 3.6 * step, f64::ceil)),
+            number(step),
+            if time_step == TimeStep::Auto {
+                " (auto)"
+            } else {
+                ""
+            },
+            micrometres(a.aliased_m),
+            number(100.0 * PROFILE_ALIAS_RELATIVE),
+            micrometres(PROFILE_ALIAS_FLOOR_M),
+            number(three_digits(
+                MIN_STEPS_PER_WAVELENGTH * v / 3.6 * step,
+                f64::ceil
+            )),
+        ),
+    ))
 }
 
 /// What the static force of a pantograph means.
@@ -1386,6 +1455,9 @@ a time step of at most {} s resolves it",
                     ),
                 ));
             }
+        }
+        if let Some((xs, hs)) = &irregularity.profile {
+            profile_aliasing_check(xs, hs, line.length(), v, step, time_step, filter_cutoff)?;
         }
         let time_step = step;
         let samples = window / (v / 3.6 * time_step);

@@ -450,6 +450,118 @@ fn read_profile(
     Ok((xs, hs))
 }
 
+/// A measured profile as the time loop sees it at one speed (docs/model.md, "Contact-surface
+/// irregularity"): the RMS height \[m\] that its content shorter than two steps of travel
+/// aliases into the filter's band, and the RMS height of its own content in the band.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ProfileAliasing {
+    pub aliased_m: f64,
+    pub band_m: f64,
+}
+
+/// Estimates [`ProfileAliasing`] for the contact point sampling the profile every `step_m` of
+/// travel over `[0, length]`, with a band of wavenumbers up to `band_per_m` (cycles per m, the
+/// filter cut-off over the speed).
+///
+/// The time loop reads the profile at the points `n·step_m`. The mean of the profile over each
+/// step, `B_n`, has the same content in the band (to `1 − (π f_c Δt)²/6`, 1.6e-4 at 100 steps
+/// per cut-off period) but almost none of the aliases: the mean over a step has zeros at the
+/// wavenumbers `m / step_m` that alias to zero, and within a band's width of them it keeps
+/// ≤ `f_c Δt / m` of the amplitude. So the band's content of `A_n − B_n`, with `A_n` the
+/// point values, is what aliasing adds. Both are Hann-windowed (the ends of a profile need not
+/// match) and summed over the band from the second wavenumber of the record on (the first two
+/// hold the window's leakage of the mean). The means are exact integrals of the linear
+/// interpolation. Written here because it needs only one real FFT per speed; the signal
+/// layer's Welch estimator averages segments and would blur a band this narrow.
+pub(super) fn profile_aliasing(
+    xs: &[f64],
+    hs: &[f64],
+    length: f64,
+    step_m: f64,
+    band_per_m: f64,
+) -> ProfileAliasing {
+    // ∫ r from xs[0] to each knot.
+    let mut knots = Vec::with_capacity(xs.len());
+    knots.push(0.0);
+    for j in 1..xs.len() {
+        knots.push(knots[j - 1] + 0.5 * (hs[j] + hs[j - 1]) * (xs[j] - xs[j - 1]));
+    }
+    // The knot interval of `x`, walking forward from `j` (the points only increase).
+    let segment = |j: &mut usize, x: f64| {
+        while *j + 1 < xs.len() - 1 && xs[*j + 1] <= x {
+            *j += 1;
+        }
+        let d = x - xs[*j];
+        (d, (hs[*j + 1] - hs[*j]) / (xs[*j + 1] - xs[*j]))
+    };
+    let (mut at_point, mut at_edge) = (0, 0);
+    let mut integral = |x: f64| {
+        let (d, slope) = segment(&mut at_edge, x);
+        knots[at_edge] + d * (hs[at_edge] + 0.5 * slope * d)
+    };
+    // The points whose step lies inside the profile (it covers [0, length]).
+    let first = ((xs[0] + 0.5 * step_m) / step_m).ceil().max(0.0) as usize;
+    let last = ((length.min(xs[xs.len() - 1] - 0.5 * step_m)) / step_m).floor() as usize;
+    let n = (last + 1).saturating_sub(first);
+    if n < 16 {
+        return ProfileAliasing {
+            aliased_m: 0.0,
+            band_m: 0.0,
+        };
+    }
+    let size = n.next_power_of_two();
+    let fft = realfft::RealFftPlanner::<f64>::new().plan_fft_forward(size);
+    let (mut point, mut mean) = (fft.make_input_vec(), fft.make_input_vec());
+    let mut lower = integral((first as f64 - 0.5) * step_m);
+    for k in 0..n {
+        let x = (first + k) as f64 * step_m;
+        let upper = integral(x + 0.5 * step_m);
+        let (d, slope) = segment(&mut at_point, x);
+        point[k] = hs[at_point] + slope * d;
+        mean[k] = (upper - lower) / step_m;
+        lower = upper;
+    }
+    for k in 0..n {
+        point[k] -= mean[k];
+    }
+    let hann: Vec<f64> = (0..n)
+        .map(|k| 0.5 * (1.0 - (std::f64::consts::TAU * k as f64 / (n - 1) as f64).cos()))
+        .collect();
+    for signal in [&mut point[..n], &mut mean[..n]] {
+        let average = signal.iter().sum::<f64>() / n as f64;
+        for (v, w) in signal.iter_mut().zip(&hann) {
+            *v = (*v - average) * w;
+        }
+    }
+    let window_power = hann.iter().map(|w| w * w).sum::<f64>() / n as f64;
+    // Bins 2..=top: wavenumbers j / (size · step) up to the band's edge.
+    let top = ((band_per_m * size as f64 * step_m).floor() as usize).min(size / 2);
+    let band_rms = |signal: &mut Vec<f64>| {
+        let mut spectrum = fft.make_output_vec();
+        fft.process(signal, &mut spectrum)
+            .expect("buffers made by the plan");
+        let sum: f64 = spectrum
+            .get(2..=top)
+            .unwrap_or(&[])
+            .iter()
+            .map(|c| c.norm_sqr())
+            .sum();
+        // Parseval, one-sided: RMS² = 2 Σ|X_j|² / (size · n · mean w²).
+        (2.0 * sum / (size as f64 * n as f64 * window_power)).sqrt()
+    };
+    ProfileAliasing {
+        aliased_m: band_rms(&mut point),
+        band_m: band_rms(&mut mean),
+    }
+}
+
+/// The linear interpolation of a profile at `x` (the end segments extended beyond its ends).
+pub(super) fn interpolate(xs: &[f64], hs: &[f64], x: f64) -> f64 {
+    let i = xs.partition_point(|&p| p <= x).clamp(1, xs.len() - 1);
+    let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
+    hs[i - 1] + t * (hs[i] - hs[i - 1])
+}
+
 pub(super) fn trailing(
     list: &[TrailingFile],
     leading: &Pantograph,
@@ -557,5 +669,53 @@ pub(super) fn window(
             "(missing)",
             "give evaluation.from_m and evaluation.to_m together",
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    /// A sinusoid of amplitude `a` and wavelength `wavelength` on knots `spacing` apart over
+    /// `[0, length]`.
+    fn sine(a: f64, wavelength: f64, spacing: f64, length: f64) -> (Vec<f64>, Vec<f64>) {
+        let n = (length / spacing).ceil() as usize + 1;
+        let xs: Vec<f64> = (0..n).map(|i| i as f64 * spacing).collect();
+        let hs = xs
+            .iter()
+            .map(|x| a * (TAU * x / wavelength).sin())
+            .collect();
+        (xs, hs)
+    }
+
+    /// Against the closed form of sampling a sinusoid: a 16.8 mm wave read every 16.67 mm
+    /// (120 km/h, 0.5 ms) is a 2.1 m wave of the same amplitude, inside the 20 Hz band
+    /// (wavelengths over 1.67 m), less what the mean over a step keeps of it,
+    /// `sinc(π s/λ)` = 0.0079; the linear interpolation on 0.5 mm knots keeps 0.9971 of it
+    /// (the mean of the hat function's response). A long wave is all band and no alias.
+    #[test]
+    fn aliasing_of_a_sampled_sinusoid_matches_its_closed_form() {
+        let (length, step, band) = (240.0, 120.0 / 3.6 * 5e-4, 20.0 / (120.0 / 3.6));
+        let a = 1e-4;
+        let (xs, hs) = sine(a, 0.0168, 5e-4, length);
+        let r = profile_aliasing(&xs, &hs, length, step, band);
+        let x = std::f64::consts::PI * step / 0.0168;
+        let interpolation = 1.0 - (std::f64::consts::PI * 5e-4 / 0.0168).powi(2) / 3.0;
+        let expected = a / 2f64.sqrt() * interpolation * (1.0 - x.sin() / x);
+        assert!(
+            (r.aliased_m / expected - 1.0).abs() < 0.01,
+            "{} against {expected}",
+            r.aliased_m
+        );
+        assert!(r.band_m < 0.01 * a, "{}", r.band_m);
+
+        let (xs, hs) = sine(5e-4, 8.0, 0.01, length);
+        let r = profile_aliasing(&xs, &hs, length, step, band);
+        assert!(
+            (r.band_m / (5e-4 / 2f64.sqrt()) - 1.0).abs() < 0.01,
+            "{r:?}"
+        );
+        assert!(r.aliased_m < 1e-4 * r.band_m, "{r:?}");
     }
 }
