@@ -7,6 +7,7 @@ use crate::solver::interaction::{History, Interaction};
 use crate::solver::newmark::NewmarkSettings;
 use crate::solver::SolveError;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 use thiserror::Error;
 
 /// Failures of a simulation.
@@ -112,9 +113,19 @@ pub fn run_with(
     interaction: &Interaction,
     speed_kmh: f64,
 ) -> Result<Run, SimulationError> {
+    run_with_cancel(case, interaction, speed_kmh, None)
+}
+
+fn run_with_cancel(
+    case: &Case,
+    interaction: &Interaction,
+    speed_kmh: f64,
+    cancel: Option<&AtomicBool>,
+) -> Result<Run, SimulationError> {
     let window_m = case.evaluation_window();
     let settings = newmark_settings(case, speed_kmh)?;
-    let history = interaction.run(speed_kmh / 3.6, settings, window_m, f64::INFINITY)?;
+    let history =
+        interaction.run_cancellable(speed_kmh / 3.6, settings, window_m, f64::INFINITY, cancel)?;
     finish(case, interaction, history, settings, speed_kmh)
 }
 
@@ -217,6 +228,17 @@ fn finish(
 /// Simulates `case` at `speed_kmh`.
 pub fn run(case: &Case, speed_kmh: f64) -> Result<Run, SimulationError> {
     run_with(case, &Interaction::new(case)?, speed_kmh)
+}
+
+/// [`run`], stopped with [`SolveError::Cancelled`] soon after `cancel` is set (see
+/// [`Interaction::run_cancellable`]): for a caller that must answer an interrupt mid-run,
+/// from another thread. Unset, the run is [`run`]'s, bit for bit.
+pub fn run_cancellable(
+    case: &Case,
+    speed_kmh: f64,
+    cancel: &AtomicBool,
+) -> Result<Run, SimulationError> {
+    run_with_cancel(case, &Interaction::new(case)?, speed_kmh, Some(cancel))
 }
 
 /// Runs in lock-step together (see [`Interaction::run_lockstep`]).

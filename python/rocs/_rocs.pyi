@@ -118,7 +118,7 @@ class Run:
 def simulate(case: Optional[Case], speed_kmh: float) -> Run:
     """Simulate ``case`` (None: the reference case) at ``speed_kmh`` [km/h], as
     ``rocs simulate --speed``. Raises CaseError (speed unsuited to the time step) or
-    SimulationError (blow-up)."""
+    SimulationError (blow-up); Ctrl-C stops the run within milliseconds."""
 
 def check_discretisation(case: Optional[Case], speed_kmh: float) -> Dict[str, Any]:
     """How far ``case`` (None: the reference case) at ``speed_kmh`` [km/h] is from converged,

@@ -69,34 +69,68 @@ where
                 threads.map_or("all cores'".into(), |n| n.to_string())
             ))
         })?;
-    let cancel = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
+    let mut reported = usize::MAX;
+    let report = || match progress {
+        Some(callback) => {
+            let now = done.load(Ordering::Relaxed);
+            if now != reported {
+                reported = now;
+                callback.call1((now, n))?;
+            }
+            Ok(())
+        }
+        None => Ok(()),
+    };
+    let out: Vec<Option<Vec<T>>> = interruptible(py, report, |cancel| {
+        pool.install(|| {
+            (0..n.div_ceil(group))
+                .into_par_iter()
+                .map(|g| {
+                    let range = g * group..((g + 1) * group).min(n);
+                    (!cancel.load(Ordering::Relaxed)).then(|| {
+                        let r = jobs(range.clone());
+                        done.fetch_add(range.len(), Ordering::Relaxed);
+                        r
+                    })
+                })
+                .collect()
+        })
+    })?;
+    Ok(out
+        .into_iter()
+        .flat_map(|r| r.expect("no job is skipped without a cancel"))
+        .collect())
+}
+
+/// Runs `work(cancel)` on a worker thread while this thread, with the GIL released, waits for
+/// it and wakes every [`SIGNAL_POLL`] to let Python handle signals, then calls `poll` (with
+/// the GIL). An exception from either (Ctrl-C's `KeyboardInterrupt`) sets `cancel`, for `work`
+/// to stop at its next check, and is returned once `work` has returned.
+pub fn interruptible<T, W>(
+    py: Python<'_>,
+    mut poll: impl FnMut() -> PyResult<()>,
+    work: W,
+) -> PyResult<T>
+where
+    T: Send,
+    W: FnOnce(&AtomicBool) -> T + Send,
+{
+    let cancel = AtomicBool::new(false);
     let (done_tx, done_rx) = mpsc::channel::<()>();
     // Shared with the GIL-free closure below, which must be `Send`.
     let done_rx = Mutex::new(done_rx);
     std::thread::scope(|scope| {
         let worker = scope.spawn({
-            let (pool, cancel, done, jobs) = (&pool, &cancel, &done, &jobs);
+            let cancel = &cancel;
             move || {
-                let out: Vec<Option<Vec<T>>> = pool.install(|| {
-                    (0..n.div_ceil(group))
-                        .into_par_iter()
-                        .map(|g| {
-                            let range = g * group..((g + 1) * group).min(n);
-                            (!cancel.load(Ordering::Relaxed)).then(|| {
-                                let r = jobs(range.clone());
-                                done.fetch_add(range.len(), Ordering::Relaxed);
-                                r
-                            })
-                        })
-                        .collect()
-                });
+                let out = work(cancel);
                 let _ = done_tx.send(());
                 out
             }
         });
-        let mut reported = usize::MAX;
         loop {
+            // A worker that panicked dropped its sender: disconnected, finished.
             let finished = matches!(
                 py.detach(|| done_rx
                     .lock()
@@ -104,15 +138,7 @@ where
                     .recv_timeout(SIGNAL_POLL)),
                 Ok(()) | Err(RecvTimeoutError::Disconnected)
             );
-            let mut status = py.check_signals();
-            if let (Some(callback), Ok(())) = (progress, &status) {
-                let now = done.load(Ordering::Relaxed);
-                if now != reported {
-                    reported = now;
-                    status = callback.call1((now, n)).map(|_| ());
-                }
-            }
-            if let Err(interrupt) = status {
+            if let Err(interrupt) = py.check_signals().and_then(|()| poll()) {
                 cancel.store(true, Ordering::Relaxed);
                 let _ = py.detach(|| worker.join());
                 return Err(interrupt);
@@ -121,13 +147,8 @@ where
                 break;
             }
         }
-        let out = py
-            .detach(|| worker.join())
-            .map_err(|_| PanicException::new_err("a rocs worker thread panicked"))?;
-        Ok(out
-            .into_iter()
-            .flat_map(|r| r.expect("no job is skipped without a cancel"))
-            .collect())
+        py.detach(|| worker.join())
+            .map_err(|_| PanicException::new_err("a rocs worker thread panicked"))
     })
 }
 

@@ -134,7 +134,8 @@ impl PyRun {
 ///
 /// Simulates ``case`` (a :class:`rocs.Case`; ``None``: the reference case) at ``speed_kmh``
 /// [km/h], exactly as ``rocs simulate --speed`` does. The GIL is released while the simulation
-/// runs, so other Python threads keep running.
+/// runs, so other Python threads keep running; Ctrl-C stops the run within
+/// milliseconds (``KeyboardInterrupt``).
 ///
 /// Raises :class:`rocs.CaseError` when the speed does not suit the case (too slow or too fast
 /// for the time step) and :class:`rocs.SimulationError` on a numerical blow-up.
@@ -147,11 +148,14 @@ pub fn simulate(
 ) -> PyResult<PyRun> {
     let case = case_at_speed(case, speed_kmh)?;
     let window_m = case.evaluation_window();
-    let run = py
-        .detach(|| simulation::run(&case, speed_kmh))
-        .map_err(|e| errors::simulation(speed_kmh, e))?;
-    // A Ctrl-C during the run (the solver cannot stop mid-run) is a KeyboardInterrupt now.
-    py.check_signals()?;
+    // On a worker thread that the solver's cancel hook stops: a Ctrl-C is a
+    // KeyboardInterrupt within a few milliseconds, not when a long run ends.
+    let run = crate::batch::interruptible(
+        py,
+        || Ok(()),
+        |cancel| simulation::run_cancellable(&case, speed_kmh, cancel),
+    )?
+    .map_err(|e| errors::simulation(speed_kmh, e))?;
     let h = run.history;
     Ok(PyRun {
         summary: run.summary,

@@ -92,31 +92,49 @@ import rocs
 # this test sends was dropped and the batch finished (CI of 4de445d). Ctrl-C at a terminal
 # always has the handler; install it so the test measures rocs, not how it was started.
 signal.signal(signal.SIGINT, signal.default_int_handler)
-# 2000 runs take about 10 s on 2 cores, far past the 2 s the test waits.
-cases = [rocs.Case.reference()] * 2000
+CALL
 print("started", flush=True)
 t = time.perf_counter()
 try:
-    rocs.simulate_many(cases, 120, threads=2)
+    call()
 except KeyboardInterrupt:
     print(f"interrupted {time.perf_counter() - t:.2f}", flush=True)
     sys.exit(42)
-print("finished", flush=True)
+print(f"finished {time.perf_counter() - t:.2f}", flush=True)
 """
 
+# Each call takes far longer than the 2 s the test waits before its Ctrl-C.
+LONG_CALLS = {
+    # 2000 runs take about 10 s on 2 cores.
+    "simulate_many": """
+cases = [rocs.Case.reference()] * 2000
+call = lambda: rocs.simulate_many(cases, 120, threads=2)
+""",
+    # One run on a long line with a small step: about 12 s (1.4 million steps) in the solver's
+    # time loop, which answered Ctrl-C only when the run ended.
+    "simulate": """
+case = rocs.Case.reference()
+case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 1e-5})
+call = lambda: rocs.simulate(case, 120)
+""",
+}
 
-def test_ctrl_c_stops_a_long_simulate_many():
-    p = subprocess.Popen([sys.executable, "-c", INTERRUPTIBLE], stdout=subprocess.PIPE, text=True)
+
+@pytest.mark.parametrize("name", LONG_CALLS)
+def test_ctrl_c_stops_a_long_call(name):
+    program = INTERRUPTIBLE.replace("CALL", LONG_CALLS[name])
+    p = subprocess.Popen([sys.executable, "-c", program], stdout=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "started"
         time.sleep(2.0)
         sent = time.perf_counter()
         p.send_signal(signal.SIGINT)
-        out, _ = p.communicate(timeout=60)
+        out, _ = p.communicate(timeout=120)
         stopped = time.perf_counter() - sent
     finally:
         p.kill()
     assert p.returncode == 42, out
     assert out.startswith("interrupted"), out
-    # The runs in flight finish (a run takes well under a second), none start.
-    assert stopped < 5.0, stopped
+    # simulate_many: the runs in flight finish (a run takes well under a second), none start.
+    # simulate: the solver stops within a few hundred steps, milliseconds.
+    assert stopped < {"simulate_many": 5.0, "simulate": 2.0}[name], stopped

@@ -39,6 +39,11 @@ use crate::assembly::{
 use crate::case::{Case, ForceReference, Irregularity, Pantograph};
 use crate::linalg::{LaneVector, LANES};
 use crate::mesh::Dof;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Steps between two reads of [`Interaction::run_cancellable`]'s flag: a few milliseconds of
+/// the reference case, a negligible share of a step's band solve.
+pub const CANCEL_CHECK_STEPS: usize = 256;
 
 /// Most pantographs of one train.
 pub const MAX_PANTOGRAPHS: usize = 5;
@@ -362,12 +367,31 @@ impl Interaction {
         uplift_window: (f64, f64),
         end_m: f64,
     ) -> Result<History, SolveError> {
+        self.run_cancellable(speed, settings, uplift_window, end_m, None)
+    }
+
+    /// [`Interaction::run`], stopped with [`SolveError::Cancelled`] once `cancel` is set:
+    /// the flag is read every [`CANCEL_CHECK_STEPS`] steps (one relaxed load, nothing with
+    /// `None`), so that a caller can stop a long run from another thread (Ctrl-C in Python).
+    pub fn run_cancellable(
+        &self,
+        speed: f64,
+        settings: NewmarkSettings,
+        uplift_window: (f64, f64),
+        end_m: f64,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<History, SolveError> {
         let mut rail =
             NewmarkSystem::at_rest(&self.rail.structure, settings, self.standstill.clone())?;
         let mut train = Train::new(self, speed, settings, uplift_window, end_m)?;
         let gravity = &self.rail.structure.gravity_load;
         let mut rail_free = vec![0.0; self.standstill.len()];
         for step in 1..=train.n_steps {
+            if step % CANCEL_CHECK_STEPS == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return Err(SolveError::Cancelled {
+                    time_s: step as f64 * settings.time_step(),
+                });
+            }
             rail.predict_into(gravity, &mut rail_free);
             rail.solve_in_place(&mut rail_free);
             train.step(step, &rail, &mut rail_free, (1, 0))?;
@@ -879,6 +903,27 @@ mod tests {
             .flat_map(|v| v.iter().map(|x| x.to_bits()))
             .chain(uplift)
             .collect()
+    }
+
+    /// An unset flag changes nothing; a set one stops the run at the first check.
+    #[test]
+    fn a_cancelled_run_stops_at_the_first_check() {
+        let case = short_line();
+        let i = Interaction::new(&case).unwrap();
+        let s = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let w = case.evaluation_window();
+        let run = |cancel: Option<&AtomicBool>| i.run_cancellable(120.0 / 3.6, s, w, 40.0, cancel);
+        let whole = i.run(120.0 / 3.6, s, w, 40.0).unwrap();
+        assert!(whole.time.len() > CANCEL_CHECK_STEPS);
+        let unset = AtomicBool::new(false);
+        assert_eq!(bits(&run(Some(&unset)).unwrap()), bits(&whole));
+        let err = run(Some(&AtomicBool::new(true))).unwrap_err();
+        assert_eq!(
+            err,
+            SolveError::Cancelled {
+                time_s: CANCEL_CHECK_STEPS as f64 * 5e-4
+            }
+        );
     }
 
     /// Lock-step is an optimisation: every lane must give, bit for bit, the run alone, with

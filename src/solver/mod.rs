@@ -43,6 +43,12 @@ pub enum SolveError {
         /// What was found.
         what: String,
     },
+    /// Occurs when the caller cancelled the run ([`interaction::Interaction::run_cancellable`]).
+    #[error("cancelled at t = {time_s:.6} s")]
+    Cancelled {
+        /// Simulated time reached \[s\].
+        time_s: f64,
+    },
 }
 
 impl SolveError {
