@@ -5,7 +5,7 @@ use crate::errors;
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use rocs::case::{Case, CaseTree};
+use rocs::case::{Case, CaseError, CaseTree};
 
 /// A simulation case: the embedded reference case (Chen et al. 2023) with your changes.
 ///
@@ -35,6 +35,31 @@ impl PyCase {
         let case = tree.build().map_err(errors::case)?;
         Ok(PyCase { tree, case })
     }
+}
+
+/// `repr(value)`, as the value appears in a call.
+fn shown(value: &Bound<'_, PyAny>) -> String {
+    value
+        .repr()
+        .map_or_else(|_| convert::shown(value), |r| r.to_string())
+}
+
+/// An error of `CaseTree::set_path` from `call` (`Case.set("rail.foo", 1.0)`): the library
+/// names the source of an override `--set`, the command line's option, which means nothing
+/// from Python.
+fn set_error(err: CaseError, call: &str) -> PyErr {
+    errors::case(match err {
+        CaseError::UnknownKey {
+            source_name,
+            key,
+            allowed,
+        } if source_name == "--set" => CaseError::UnknownKey {
+            source_name: call.to_string(),
+            key,
+            allowed,
+        },
+        e => e,
+    })
 }
 
 #[pymethods]
@@ -79,9 +104,11 @@ impl PyCase {
     /// accepted for real fields. Raises :class:`rocs.CaseError` (and leaves the case unchanged)
     /// for an unknown key, a wrong type or a value out of range.
     fn set(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let call = format!("Case.set({path:?}, {})", shown(value));
         let value = convert::to_toml(value, path)?;
         let mut tree = self.tree.clone();
-        tree.set_path(path, value).map_err(errors::case)?;
+        tree.set_path(path, value)
+            .map_err(|e| set_error(e, &call))?;
         *self = Self::from_tree(tree)?;
         Ok(())
     }
@@ -95,8 +122,9 @@ impl PyCase {
         let mut tree = self.tree.clone();
         for (path, value) in values.iter() {
             let path: String = path.extract()?;
+            let call = format!("Case.update({{{path:?}: {}}})", shown(&value));
             tree.set_path(&path, convert::to_toml(&value, &path)?)
-                .map_err(errors::case)?;
+                .map_err(|e| set_error(e, &call))?;
         }
         *self = Self::from_tree(tree)?;
         Ok(())

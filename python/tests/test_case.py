@@ -111,7 +111,9 @@ def test_case_errors_have_the_cli_message(cli, path, value, cli_value):
         c.set(path, value)
     assert c.to_toml() == before, "a failed set leaves the case unchanged"
     p = cli("case", "--set", f"{path}={cli_value}", expect=2)
-    assert str(err.value) == cli_error(p.stderr)
+    # An unknown key's source is the call, where the command line names its option.
+    expected = cli_error(p.stderr).replace("--set:", f'Case.set("{path}", {value!r}):')
+    assert str(err.value) == expected
     assert isinstance(err.value, ValueError)
 
 
@@ -207,3 +209,18 @@ def test_the_docstring_example_and_repr():
     assert "Δt = auto," in text and " s s" not in text, text
     case.set("simulation.time_step", 5e-4)
     assert "Δt = 0.0005 s," in repr(case), repr(case)
+
+
+def test_set_errors_speak_of_the_python_call_not_the_cli_option():
+    # They said "--set: unknown key ...", the command line's option.
+    c = rocs.Case.reference()
+    for call, expected in [
+        (lambda: c.set("rail.bending_stifness", 1.0), 'Case.set("rail.bending_stifness", 1.0): unknown key `rail.bending_stifness`'),
+        (lambda: c.__setitem__("rail.x", "a"), "Case.set(\"rail.x\", 'a'): unknown key `rail.x`"),
+        (lambda: c.set("rail", {"stiffnes": 1.0}), "Case.set(\"rail\", {'stiffnes': 1.0}): unknown key `rail.stiffnes`"),
+        (lambda: c.update({"line.n_span": 12}), 'Case.update({"line.n_span": 12}): unknown key `line.n_span`'),
+    ]:
+        with pytest.raises(rocs.CaseError) as err:
+            call()
+        assert str(err.value).startswith(expected + ";"), str(err.value)
+        assert "--set" not in str(err.value)
