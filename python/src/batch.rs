@@ -345,25 +345,32 @@ fn run_jobs(
     Ok(results.into_iter().map(|r| r.expect("checked")).collect())
 }
 
-/// A 2-D float array (any array-like of ints or floats) as rows. Bool, complex, date, string
-/// and object arrays are refused, not cast (NumPy drops an imaginary part, makes `True` 1.0,
-/// a date its day number, `None` NaN), as are masked arrays with a masked value.
-fn matrix_rows(py: Python<'_>, x: &Bound<'_, PyAny>, columns: usize) -> PyResult<Vec<Vec<f64>>> {
+/// The 2-D float array `name` (any array-like of ints or floats) as rows. Bool, complex, date,
+/// string and object arrays are refused, not cast (NumPy drops an imaginary part, makes `True`
+/// 1.0, a date its day number, `None` NaN), as are masked arrays with a masked value, and a
+/// bool among the numbers of a list (`asarray([[1.89e5, True]])` is a float array, with 1.0).
+fn matrix_rows(
+    py: Python<'_>,
+    x: &Bound<'_, PyAny>,
+    name: &str,
+    columns: usize,
+) -> PyResult<Vec<Vec<f64>>> {
     let numpy = py.import("numpy")?;
     if numpy
         .getattr("ma")?
         .call_method1("is_masked", (x,))?
         .is_truthy()?
     {
-        return Err(PyValueError::new_err(
-            "the sample matrix has masked values: give every value (numpy.ma.filled)",
-        ));
+        return Err(PyValueError::new_err(format!(
+            "{name}: the sample matrix has masked values: give every value (numpy.ma.filled)"
+        )));
     }
     let dtype = numpy.call_method1("asarray", (x,))?.getattr("dtype")?;
     let kind: String = dtype.getattr("kind")?.extract()?;
     if !matches!(kind.as_str(), "f" | "i" | "u") {
         return Err(PyTypeError::new_err(format!(
-            "the sample matrix has dtype {}: expected a float or integer array (values in SI units)",
+            "{name}: the sample matrix has dtype {}: expected a float or integer array (values \
+in SI units)",
             dtype.str()?
         )));
     }
@@ -372,8 +379,18 @@ fn matrix_rows(py: Python<'_>, x: &Bound<'_, PyAny>, columns: usize) -> PyResult
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
     if ndim != 2 || shape[1] != columns {
         return Err(PyValueError::new_err(format!(
-            "the sample matrix has shape {shape:?}: expected (rows, {columns}), one column per parameter"
+            "{name}: the sample matrix has shape {shape:?}: expected (rows, {columns}), one \
+column per parameter"
         )));
+    }
+    // A NumPy array's dtype says all; anything else (lists) may hide a bool among its numbers.
+    if !x.is_instance(&numpy.getattr("ndarray")?)? {
+        let items = numpy.call_method1("asarray", (x, "object"))?;
+        for (i, row) in items.try_iter()?.enumerate() {
+            for (j, v) in row?.try_iter()?.enumerate() {
+                crate::convert::refuse_bool(&v?, &format!("{name}[{i}][{j}]"))?;
+            }
+        }
     }
     let array: PyReadonlyArray2<f64> = array.extract()?;
     Ok(array
@@ -441,7 +458,7 @@ pub fn simulate_many<'py>(
             let tree = base_tree(case);
             let paths: Vec<String> = names.iter().map(|n| resolve(n)).collect();
             check_paths(&tree, &paths)?;
-            let rows = matrix_rows(py, cases, paths.len())?;
+            let rows = matrix_rows(py, cases, "cases", paths.len())?;
             Jobs::Matrix { tree, paths, rows }
         }
         None => {
@@ -596,7 +613,7 @@ contact_loss",
     let tree = base_tree(case);
     let paths = problem_paths(problem)?;
     check_paths(&tree, &paths)?;
-    let rows = matrix_rows(py, X, paths.len())?;
+    let rows = matrix_rows(py, X, "X", paths.len())?;
     let summaries = run_jobs(
         py,
         Jobs::Matrix { tree, paths, rows },

@@ -120,15 +120,22 @@ fn is_bool(value: &Bound<'_, PyAny>) -> bool {
             .is_ok_and(|n| n == "bool_" || n == "bool")
 }
 
-/// The real number argument `name`: any int, float or NumPy scalar, but not a bool
-/// (`speed_kmh=True` ran at 1 km/h).
-pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+/// A `TypeError` naming `name` for a Python or NumPy bool, which Python and NumPy take as 1
+/// or 0 wherever a number is asked.
+pub fn refuse_bool(value: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
     if is_bool(value) {
         return Err(PyTypeError::new_err(format!(
             "{name} = {}: expected a number, not a bool",
             shown(value)
         )));
     }
+    Ok(())
+}
+
+/// The real number argument `name`: any int, float or NumPy scalar, but not a bool
+/// (`speed_kmh=True` ran at 1 km/h).
+pub fn real(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    refuse_bool(value, name)?;
     // A NumPy scalar converts through `__float__` whatever its kind: a complex lost its
     // imaginary part (with only a warning) and a timedelta became its count of units (the
     // Python audit of session 14). Only integer and floating kinds are numbers here.

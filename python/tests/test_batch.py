@@ -215,3 +215,19 @@ def test_a_progress_that_is_not_callable_is_refused_before_any_run():
         for bad in (5, "x"):
             with pytest.raises(TypeError, match="progress = .*expected a callable"):
                 call(bad)
+
+
+def test_a_bool_among_the_numbers_of_a_list_is_refused_with_its_position():
+    # NumPy makes [[1.89e5, True]] a float array: the run was at m1 = 1.0.
+    two = {"names": ["EI", "m1"]}
+    for X, where in [
+        ([[1.89e5, True]], "X[0][1] = True"),
+        ([[1.89e5, 10.0], (2.0e5, np.True_)], "X[1][1] = True"),
+    ]:
+        with pytest.raises(TypeError, match=rf"^{re.escape(where)}: expected a number, not a bool"):
+            rocs.evaluate(two, X, 150)
+    with pytest.raises(TypeError, match=r"^cases\[0\]\[0\] = False: expected a number"):
+        rocs.simulate_many([[False, 1.89e5]], 150, paths=["m1", "EI"])
+    # An object array with a bool is refused by its dtype, as before.
+    with pytest.raises(TypeError, match="^X: the sample matrix has dtype object"):
+        rocs.evaluate(two, np.array([[1.89e5, True]], dtype=object), 150)
