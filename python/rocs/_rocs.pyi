@@ -167,15 +167,16 @@ PAPER13: List[Tuple[str, str]]
 """The paper's 13 variables as ``(label, case path)``: labels accepted as names by
 ``evaluate`` and ``simulate_many``."""
 
-def salib_problem(space: str = "paper13", case: Optional[Case] = None) -> Dict[str, Any]:
-    """A rocs parameter space (``"paper13"``, ``"paper5"`` or space-file TOML text) as a SALib
+def salib_problem(space: Optional["Space"] = "paper13", case: Optional[Case] = None) -> Dict[str, Any]:
+    """A rocs parameter space (``"paper13"``, ``"paper5"``, space-file TOML text or its path) as a SALib
     problem dict with ``num_vars``, ``names``, ``paths``, ``bounds`` [SI] (and ``dists`` for
     normal parameters)."""
 
-Space = Union[str, Mapping[str, Any]]
+Space = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 """``"paper13"``, ``"paper5"``, the TOML text of a space file (``[[parameter]]`` tables with
-``path``, ``name``, ``range_pct`` or ``lower``/``upper``, ``distribution``), or a SALib problem
-dict with uniform ``bounds``."""
+``path``, ``name``, ``range_pct`` or ``lower``/``upper``, ``distribution``), the path of one, or
+a SALib problem dict with uniform ``bounds``. A string is TOML text when it has a line break or
+parses as TOML with a ``parameter`` key; any other string but the two names is a path."""
 
 class StudyResult:
     """Results of a study: ``table`` (``{column: list}``, for ``pandas.DataFrame``) and
@@ -232,5 +233,7 @@ def optimise(
     threads: Optional[int] = None,
 ) -> StudyResult:
     """Minimise a statistic over design variables, as ``rocs optimize`` (``method``:
-    ``"nn-ga"``, ``"ego"``, ``"direct"`` (CMA-ES), ``"both"`` or ``"all"``; default initial design: 5 D maximin-LHS points, at most half the budget; default space ``paper5``). Table: the rows
+    ``"nn-ga"``, ``"ego"``, ``"direct"`` (CMA-ES), ``"both"`` or ``"all"``; default initial
+    design: 5 D maximin-LHS points, at most half the budget, at least what the method needs
+    (the NN-GA's committee, D + 2 for EGO and CMA-ES); default space ``paper5``). Table: the rows
     of ``optimum.csv``; data: ``optimum.json``."""

@@ -638,18 +638,23 @@ contact_loss",
 /// σ = range/4, truncated to the bounds).
 ///
 /// * ``space``: ``"paper13"`` (the paper's 13 variables, ±20 %), ``"paper5"`` (its 5
-///   optimisation variables), or the TOML text of a space file (``[[parameter]]`` tables).
+///   optimisation variables), the TOML text of a space file (``[[parameter]]`` tables) or its
+///   path, as for :func:`rocs.sweep`.
 /// * ``case``: the case whose values are the nominal ones (default: the reference case).
 #[pyfunction]
-#[pyo3(signature = (space = "paper13", case = None))]
+#[pyo3(signature = (space = None, case = None))]
+#[pyo3(text_signature = "(space=\"paper13\", case=None)")]
 pub fn salib_problem<'py>(
     py: Python<'py>,
-    space: &str,
+    space: Option<&Bound<'py, PyAny>>,
     case: Option<PyRef<'py, PyCase>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rocs::study::space::Distribution;
     let tree = base_tree(case);
-    let space = crate::study::space_from(&PyString::new(py, space).into_any(), &tree)?;
+    let space = match space {
+        Some(s) => crate::study::space_from(s, &tree)?,
+        None => rocs::study::space::Space::builtin("paper13", &tree).map_err(errors::study)?,
+    };
     let mut bounds = Vec::new();
     let mut dists = Vec::new();
     for p in &space.parameters {

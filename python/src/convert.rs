@@ -305,6 +305,16 @@ pub fn speeds_kmh(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
     reals(value, "speeds_kmh")
 }
 
+/// `conf_level` (PyO3's own `f64` took `True` as 1.0).
+pub fn conf_level(value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    real(value, "conf_level")
+}
+
+/// `weights`: a list of numbers or `None`.
+pub fn weights(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    reals(value, "weights")
+}
+
 /// `threads`: 1 to [`MAX_THREADS`] (a million threads took half a minute to fail).
 pub fn threads(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
     Ok(count(value, "threads", 1, MAX_THREADS)?.map(|n| n as usize))

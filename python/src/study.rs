@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 use rocs::case::CaseTree;
 use rocs::simulation::Quantity;
 use rocs::study::batch::JobRecord;
-use rocs::study::campaign::{self, CampaignSpec, Method};
+use rocs::study::campaign::{self, Algorithm, CampaignSpec, Method};
 use rocs::study::plan::{SensitivitySpec, Study, StudySpec, SweepSpec};
 use rocs::study::sobol_study::SobolResult;
 use rocs::study::space::Space;
@@ -88,23 +88,34 @@ fn result<'py, T: serde::Serialize>(
     })
 }
 
-/// A space from a name (`paper13`, `paper5`), the TOML text of a space file, or a SALib problem
-/// dict (`names`, `bounds`, optional `paths`; uniform bounds only).
+/// A space from a name (`paper13`, `paper5`), the TOML text of a space file, the path of one,
+/// or a SALib problem dict (`names`, `bounds`, optional `paths`; uniform bounds only). A string
+/// is TOML text when it has a line break or parses as TOML with a `parameter` key (a one-line
+/// `parameter = [{...}]`), else a path: looking for the substring `[[parameter]]` took
+/// `[[ parameter ]]` for a path and a path containing it for text.
 pub fn space_from(space: &Bound<'_, PyAny>, tree: &CaseTree) -> PyResult<Space> {
     if let Ok(text) = space.cast::<PyString>() {
         let text: String = text.extract()?;
-        let text = text.as_str();
-        return if text.contains("[[parameter]]") {
-            Space::from_toml(text, "space", tree)
-        } else {
-            Space::builtin(text, tree)
-        }
-        .map_err(errors::study);
+        let is_toml = |t: &str| {
+            t.contains('\n')
+                || t.parse::<toml::Table>()
+                    .is_ok_and(|t| t.contains_key("parameter"))
+        };
+        return match text.as_str() {
+            "paper13" | "paper5" => Space::builtin(&text, tree).map_err(errors::study),
+            t if is_toml(t) => Space::from_toml(t, "space", tree).map_err(errors::study),
+            path => space_file(std::path::Path::new(path), tree),
+        };
+    }
+    if space.hasattr("__fspath__")? {
+        return space_file(&space.extract::<std::path::PathBuf>()?, tree);
     }
     let problem = space.cast::<PyDict>().map_err(|_| {
-        errors::study(
-            "space: expected \"paper13\", \"paper5\", space-file TOML text or a SALib problem dict",
-        )
+        errors::study(format!(
+            "space = {}: expected \"paper13\", \"paper5\", space-file TOML text, the path of a \
+space file or a SALib problem dict",
+            convert::shown(space)
+        ))
     })?;
     use crate::batch::problem_item;
     let paths = crate::batch::problem_paths(problem)?;
@@ -141,6 +152,19 @@ pub fn space_from(space: &Bound<'_, PyAny>, tree: &CaseTree) -> PyResult<Space> 
     file.insert("parameter".into(), toml::Value::Array(parameters));
     let text = toml::to_string(&file).expect("a TOML table serialises");
     Space::from_toml(&text, "problem", tree).map_err(errors::study)
+}
+
+/// The space file at `path`, read as `rocs --space FILE` reads it.
+fn space_file(path: &std::path::Path, tree: &CaseTree) -> PyResult<Space> {
+    let text =
+        rocs::fsio::read_text_capped(path, rocs::fsio::MAX_CASE_FILE_BYTES).map_err(|e| {
+            errors::study(format!(
+            "space = {:?}: not \"paper13\", \"paper5\" or space-file TOML text, so the path of a \
+space file, which cannot be read: {e}",
+            path.display().to_string()
+        ))
+        })?;
+    Space::from_toml(&text, &path.display().to_string(), tree).map_err(errors::study)
 }
 
 /// The case tree at `speeds` (the case's own when `None`), as the CLI's `--speed` sets it.
@@ -204,8 +228,11 @@ fn run_study(
 /// One-at-a-time sweeps, as ``rocs sweep``: each parameter alone from its lower to its upper
 /// bound in ``steps`` points, the others at their nominal values, at every speed.
 ///
-/// * ``space``: ``"paper13"``, ``"paper5"``, the TOML text of a space file, or a SALib problem
-///   dict (uniform ``bounds``; ``names`` or ``paths`` as in :func:`rocs.evaluate`).
+/// * ``space``: ``"paper13"``, ``"paper5"``, the TOML text of a space file, the path of one
+///   (``str`` or ``os.PathLike``), or a SALib problem dict (uniform ``bounds``; ``names`` or
+///   ``paths`` as in :func:`rocs.evaluate`). A string is TOML text when it has a line break or
+///   parses as TOML with a ``parameter`` key (``parameter = [{path = "...", range_pct = 20}]``
+///   on one line); any other string but the two names is a path.
 /// * ``speeds_kmh``: list of speeds [km/h] (default: the case's ``simulation.speeds_kmh``).
 /// * ``steps``: points per parameter (9: −20, −15, …, +20 % for a ±20 % space).
 /// * ``case``: the nominal case (default: the reference case).
@@ -299,7 +326,7 @@ pub fn sobol(
     second_order: bool,
     #[pyo3(from_py_with = crate::convert::scramble)] scramble: Option<u64>,
     #[pyo3(from_py_with = crate::convert::resamples)] resamples: usize,
-    conf_level: f64,
+    #[pyo3(from_py_with = crate::convert::conf_level)] conf_level: f64,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
     case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
@@ -351,6 +378,28 @@ pub fn sobol(
     result(py, "sobol", &rows, &sobol)
 }
 
+/// The default initial design of `method` for `d` variables and `budget` evaluations: 5 D
+/// points, at most half the budget, at least what the method's optimisers need as
+/// `campaign::validate` counts it (the NN-GA's committee; D + 2 for EGO and CMA-ES).
+/// `campaign::default_initial` asks the NN-GA's need of every method: `method="direct"` with
+/// a budget of 6 on one variable was refused for an initial design of 7 it never asked for.
+/// A budget too small for the method's smallest design is an error naming the budget.
+fn default_initial(method: Method, name: &str, d: usize, budget: usize) -> PyResult<usize> {
+    let needed = if method.algorithms().contains(&Algorithm::NnGa) {
+        rocs::study::optimise::NnGa::default().required_initial(d)
+    } else {
+        d + 2
+    };
+    if budget <= needed {
+        return Err(errors::study(format!(
+            "budget = {budget}: method {name:?} on {d} variables needs an initial design of at \
+least {needed} points and evaluations after it: give budget >= {}",
+            needed + 1
+        )));
+    }
+    Ok((5 * d).min(budget / 2).max(needed))
+}
+
 /// optimise(space="paper5", speeds_kmh=None, method="all", objective="std", *, joint=False, weights=None, budget=100, initial=None, seed=0, case=None, threads=None) -> StudyResult
 ///
 /// Minimises a contact-force statistic over design variables, as ``rocs optimize``: the paper's
@@ -365,8 +414,11 @@ pub fn sobol(
 /// * ``objective``: ``std`` (σ [N]), ``mean``, ``max``, ``stat_max`` [N], ``contact_loss`` [%]
 ///   are minimised; ``min`` and ``stat_min`` maximised.
 /// * ``budget``: objective evaluations per optimiser and target (one simulation per speed of
-///   the target each), 1 to 10 000; ``weights`` only with ``joint``; ``initial``: points of the NN-GA's initial design (≥ D + 2, below the
-///   budget); ``seed``: seed of both optimisers.
+///   the target each), 1 to 10 000; ``weights`` only with ``joint``; ``initial``: points of
+///   the initial design shared by the optimisers, below the budget and at least what the
+///   method needs (the NN-GA's committee: 7 for one variable, 9 for five; D + 2 for ``"ego"``
+///   and ``"direct"``); default 5 D, at most half the budget, at least that need.
+///   ``seed``: seed of both optimisers.
 /// * ``case``: the nominal case (default: the reference case). ``threads``: worker threads
 ///   (default: all cores); the results do not depend on it.
 ///
@@ -384,7 +436,7 @@ pub fn optimise(
     method: &str,
     objective: &str,
     joint: bool,
-    weights: Option<Vec<f64>>,
+    #[pyo3(from_py_with = crate::convert::weights)] weights: Option<Vec<f64>>,
     #[pyo3(from_py_with = crate::convert::budget)] budget: usize,
     #[pyo3(from_py_with = crate::convert::initial)] initial: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
@@ -396,12 +448,16 @@ pub fn optimise(
         Some(s) => space_from(s, &tree)?,
         None => Space::builtin("paper5", &tree).map_err(errors::study)?,
     };
+    let name = method;
     let method: Method = serde_json::from_value(json!(method)).map_err(|_| {
         errors::study(format!(
             "method = {method:?}: must be one of \"nn-ga\", \"ego\", \"direct\", \"both\", \"all\""
         ))
     })?;
-    let initial = initial.unwrap_or(campaign::default_initial(space.dimension(), budget));
+    let initial = match initial {
+        Some(n) => n,
+        None => default_initial(method, name, space.dimension(), budget)?,
+    };
     let spec = CampaignSpec {
         case_toml: tree.to_toml_string(),
         space,

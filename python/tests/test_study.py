@@ -134,3 +134,41 @@ def test_study_speeds_refuse_bools():
         rocs.sweep("paper5", speeds_kmh=[150, True])
     with pytest.raises(TypeError, match="speeds_kmh: expected a list of numbers, got a string"):
         rocs.sobol(SPACE, samples=4, speeds_kmh="150")
+
+
+def test_float_arguments_refuse_bools():
+    # PyO3's own float took True as 1.0: a 100 % confidence level, a weight of 1.
+    with pytest.raises(TypeError, match=r"^conf_level = True: expected a number, not a bool"):
+        rocs.sobol(SPACE, samples=4, conf_level=True)
+    with pytest.raises(TypeError, match=r"^weights\[1\] = True: expected a number, not a bool"):
+        rocs.optimise("paper5", [90, 120], joint=True, weights=[1.0, True])
+
+
+M1 = '[[parameter]]\npath = "pantograph.masses[0]"\nname = "m1"\nrange_pct = 20\n'
+
+
+def test_the_default_initial_design_is_the_methods():
+    # CMA-ES needs D + 2 = 3 initial points on one variable; the NN-GA's 7 were asked of every
+    # method, so a budget of 6 was refused ("initial design = 7: ... below the budget (6)").
+    r = rocs.optimise(M1, speeds_kmh=[150], method="direct", budget=6, threads=1)
+    assert r.table["evaluations"][r.table["design"].index("rocs direct")] <= 6
+    # A budget too small for the method names the budget and the smallest that works.
+    with pytest.raises(rocs.StudyError, match=r'^budget = 3: method "direct" on 1 variables .* budget >= 4$'):
+        rocs.optimise(M1, speeds_kmh=[150], method="direct", budget=3)
+    with pytest.raises(rocs.StudyError, match=r'^budget = 7: method "nn-ga" .* at least 7 points .* budget >= 8$'):
+        rocs.optimise(M1, speeds_kmh=[150], method="nn-ga", budget=7)
+
+
+def test_space_text_and_paths_are_told_apart_by_the_rule(tmp_path):
+    expected = rocs.salib_problem(M1)
+    spaced = M1.replace("[[parameter]]", "[[ parameter ]]")
+    inline = 'parameter = [{path = "pantograph.masses[0]", name = "m1", range_pct = 20}]'
+    folder = tmp_path / "[[parameter]]"  # a path that contains the old marker
+    folder.mkdir()
+    (folder / "space.toml").write_text(M1)
+    for space in [spaced, inline, str(folder / "space.toml"), folder / "space.toml"]:
+        assert rocs.salib_problem(space) == expected, space
+    assert rocs.sweep(inline, speeds_kmh=[150], steps=2, threads=1).table["parameter"] == ["m1"] * 2
+    # Neither a name, TOML nor a readable file: the message says what a space string can be.
+    with pytest.raises(rocs.StudyError, match=r'^space = "paper14": not "paper13", "paper5" or space-file TOML text'):
+        rocs.salib_problem("paper14")
