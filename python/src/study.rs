@@ -378,12 +378,13 @@ pub fn sobol(
     result(py, "sobol", &rows, &sobol)
 }
 
-/// The default initial design of `method` for `d` variables and `budget` evaluations: 5 D
-/// points, at most half the budget, at least what the method's optimisers need as
-/// `campaign::validate` counts it (the NN-GA's committee; D + 2 for EGO and CMA-ES).
-/// `campaign::default_initial` asks the NN-GA's need of every method: `method="direct"` with
-/// a budget of 6 on one variable was refused for an initial design of 7 it never asked for.
-/// A budget too small for the method's smallest design is an error naming the budget.
+/// The default initial design of `method` for `d` variables and `budget` evaluations:
+/// `campaign::default_initial`, the CLI's, where it is below the budget, so that the results
+/// equal `rocs optimize`'s; else 5 D points, at most half the budget, at least what the
+/// method's optimisers need as `campaign::validate` counts it (the NN-GA's committee; D + 2
+/// for EGO and CMA-ES). The CLI's default is the NN-GA's need for every method:
+/// `method="direct"` with a budget of 6 on one variable was refused for an initial design of
+/// 7 it did not need. A budget too small for the method is an error naming the budget.
 fn default_initial(method: Method, name: &str, d: usize, budget: usize) -> PyResult<usize> {
     let needed = if method.algorithms().contains(&Algorithm::NnGa) {
         rocs::study::optimise::NnGa::default().required_initial(d)
@@ -397,7 +398,12 @@ least {needed} points and evaluations after it: give budget >= {}",
             needed + 1
         )));
     }
-    Ok((5 * d).min(budget / 2).max(needed))
+    let cli = campaign::default_initial(d, budget);
+    Ok(if cli < budget {
+        cli
+    } else {
+        (5 * d).min(budget / 2).max(needed)
+    })
 }
 
 /// optimise(space="paper5", speeds_kmh=None, method="all", objective="std", *, joint=False, weights=None, budget=100, initial=None, seed=0, case=None, threads=None) -> StudyResult
@@ -417,7 +423,9 @@ least {needed} points and evaluations after it: give budget >= {}",
 ///   the target each), 1 to 10 000; ``weights`` only with ``joint``; ``initial``: points of
 ///   the initial design shared by the optimisers, below the budget and at least what the
 ///   method needs (the NN-GA's committee: 7 for one variable, 9 for five; D + 2 for ``"ego"``
-///   and ``"direct"``); default 5 D, at most half the budget, at least that need.
+///   and ``"direct"``); default: the CLI's (5 D, at most half the budget, at least the
+///   NN-GA's need) when below the budget, else 5 D, at most half the budget, at least the
+///   method's need.
 ///   ``seed``: seed of both optimisers.
 /// * ``case``: the nominal case (default: the reference case). ``threads``: worker threads
 ///   (default: all cores); the results do not depend on it.
