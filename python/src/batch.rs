@@ -447,8 +447,8 @@ pub fn simulate_many<'py>(
     py: Python<'py>,
     cases: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
-    paths: Option<Vec<String>>,
-    case: Option<PyRef<'py, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::paths)] paths: Option<Vec<String>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -467,16 +467,20 @@ pub fn simulate_many<'py>(
                     "simulate_many: `case` is the base of a parameter matrix; give `paths` too",
                 ));
             }
+            let not_cases = || {
+                PyTypeError::new_err(format!(
+                    "cases = {}: expected a list of rocs.Case, or a 2-D array of values with \
+paths=[...]",
+                    crate::convert::repr(cases)
+                ))
+            };
             let trees = cases
-                .try_iter()?
+                .try_iter()
+                .map_err(|_| not_cases())?
                 .map(|c| {
                     c?.cast::<PyCase>()
                         .map(|c| c.borrow().tree.clone())
-                        .map_err(|_| {
-                            PyTypeError::new_err(
-                                "simulate_many: expected a list of rocs.Case, or a 2-D array of values with paths=[...]",
-                            )
-                        })
+                        .map_err(|_| not_cases())
                 })
                 .collect::<PyResult<Vec<_>>>()?;
             Jobs::Cases(trees)
@@ -547,7 +551,7 @@ pub fn problem_paths(problem: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
 }
 
 fn quantity(name: &Bound<'_, PyAny>) -> PyResult<Quantity> {
-    let text: String = name.extract()?;
+    let text: String = crate::convert::typed(name, "output", "a str")?;
     Quantity::parse(&text).map_err(|_| {
         errors::study(format!(
             "output = {text:?}: must be one of std, mean, max, min, stat_max, stat_min, contact_loss"
@@ -585,11 +589,11 @@ fn quantity(name: &Bound<'_, PyAny>) -> PyResult<Quantity> {
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn evaluate<'py>(
     py: Python<'py>,
-    problem: &Bound<'py, PyDict>,
+    #[pyo3(from_py_with = crate::convert::problem)] problem: Bound<'py, PyDict>,
     X: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
     output: Option<&Bound<'py, PyAny>>,
-    case: Option<PyRef<'py, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -598,7 +602,13 @@ pub fn evaluate<'py>(
         None => (vec![Quantity::Std], true),
         Some(o) if o.is_instance_of::<PyString>() => (vec![quantity(o)?], true),
         Some(o) => (
-            o.try_iter()?
+            o.try_iter()
+                .map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "output = {}: expected a statistic's name or a list of them",
+                        crate::convert::repr(o)
+                    ))
+                })?
                 .map(|q| quantity(&q?))
                 .collect::<PyResult<Vec<_>>>()?,
             false,
@@ -611,7 +621,7 @@ contact_loss",
         ));
     }
     let tree = base_tree(case);
-    let paths = problem_paths(problem)?;
+    let paths = problem_paths(&problem)?;
     check_paths(&tree, &paths)?;
     let rows = matrix_rows(py, X, "X", paths.len())?;
     let summaries = run_jobs(
@@ -647,7 +657,7 @@ contact_loss",
 pub fn salib_problem<'py>(
     py: Python<'py>,
     space: Option<&Bound<'py, PyAny>>,
-    case: Option<PyRef<'py, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rocs::study::space::Distribution;
     let tree = base_tree(case);

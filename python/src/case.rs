@@ -81,10 +81,14 @@ impl PyCase {
     /// A case from TOML text (a full case file or only the keys that differ from the reference
     /// case). ``source_name`` names the text in error messages.
     #[staticmethod]
-    #[pyo3(signature = (text, source_name = "<string>"))]
-    fn from_toml(text: &str, source_name: &str) -> PyResult<Self> {
+    #[pyo3(signature = (text, source_name = "<string>".into()))]
+    #[pyo3(text_signature = "(text, source_name=\"<string>\")")]
+    fn from_toml(
+        #[pyo3(from_py_with = crate::convert::text)] text: String,
+        #[pyo3(from_py_with = crate::convert::source_name)] source_name: String,
+    ) -> PyResult<Self> {
         let mut tree = CaseTree::reference();
-        tree.merge_toml(text, source_name).map_err(errors::case)?;
+        tree.merge_toml(&text, &source_name).map_err(errors::case)?;
         Self::from_tree(tree)
     }
 
@@ -93,7 +97,9 @@ impl PyCase {
     /// A case from a TOML file (``str`` or ``os.PathLike``), merged onto the reference case like
     /// ``rocs simulate --case FILE``.
     #[staticmethod]
-    fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
+    fn from_file(
+        #[pyo3(from_py_with = crate::convert::file_path)] path: std::path::PathBuf,
+    ) -> PyResult<Self> {
         Self::from_tree(CaseTree::from_file(&path).map_err(errors::case)?)
     }
 
@@ -103,11 +109,15 @@ impl PyCase {
     /// ``"simulation.speeds_kmh"``) in the key's SI unit, like ``--set path=value``. Integers are
     /// accepted for real fields. Raises :class:`rocs.CaseError` (and leaves the case unchanged)
     /// for an unknown key, a wrong type or a value out of range.
-    fn set(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::path)] path: String,
+        value: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let call = format!("Case.set({path:?}, {})", shown(value));
-        let value = convert::to_toml(value, path)?;
+        let value = convert::to_toml(value, &path)?;
         let mut tree = self.tree.clone();
-        tree.set_path(path, value)
+        tree.set_path(&path, value)
             .map_err(|e| set_error(e, &call))?;
         *self = Self::from_tree(tree)?;
         Ok(())
@@ -118,10 +128,13 @@ impl PyCase {
     /// Sets several values at once, ``{path: value}``, validating only the result (for changes
     /// that are valid only together, such as ``supports.model = "explicit"`` with its
     /// ``supports.stiffness`` and ``supports.mass``). All or nothing.
-    fn update(&mut self, values: &Bound<'_, PyDict>) -> PyResult<()> {
+    fn update(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::values)] values: Bound<'_, PyDict>,
+    ) -> PyResult<()> {
         let mut tree = self.tree.clone();
         for (path, value) in values.iter() {
-            let path: String = path.extract()?;
+            let path: String = convert::typed(&path, "values key", "a str (a dotted case path)")?;
             let call = format!("Case.update({{{path:?}: {}}})", shown(&value));
             tree.set_path(&path, convert::to_toml(&value, &path)?)
                 .map_err(|e| set_error(e, &call))?;
@@ -177,8 +190,12 @@ impl PyCase {
         self.case.evaluation_window()
     }
 
-    fn __getitem__<'py>(&self, py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyAny>> {
-        match self.tree.get(path) {
+    fn __getitem__<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::path)] path: String,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        match self.tree.get(&path) {
             Some(v) => convert::from_toml(py, v),
             None => Err(PyKeyError::new_err(format!(
                 "`{path}` is not a key of the case (see Case.reference().to_toml())"
@@ -186,12 +203,16 @@ impl PyCase {
         }
     }
 
-    fn __setitem__(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn __setitem__(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::path)] path: String,
+        value: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         self.set(path, value)
     }
 
-    fn __contains__(&self, path: &str) -> bool {
-        self.tree.get(path).is_some()
+    fn __contains__(&self, #[pyo3(from_py_with = crate::convert::path)] path: String) -> bool {
+        self.tree.get(&path).is_some()
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {

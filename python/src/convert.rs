@@ -344,3 +344,87 @@ pub fn initial(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
 pub fn scramble(value: &Bound<'_, PyAny>) -> PyResult<Option<u64>> {
     count(value, "scramble", 0, u64::MAX)
 }
+
+/// The argument `name` as a `T`, `expected` in words ("a str"): PyO3's own message named
+/// neither the argument nor its value ("'int' object is not an instance of 'str'").
+pub fn typed<'py, T>(value: &Bound<'py, PyAny>, name: &str, expected: &str) -> PyResult<T>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+{
+    value.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name} = {}: expected {expected}, got {}",
+            repr(value),
+            type_name(value)
+        ))
+    })
+}
+
+/// `repr(value)`, or [`shown`] when Python refuses.
+pub fn repr(value: &Bound<'_, PyAny>) -> String {
+    value
+        .repr()
+        .map_or_else(|_| shown(value), |r| r.to_string())
+}
+
+/// The list of strings `name` (`None` stays `None`), an item named by its position. A string
+/// is refused, not taken as a list of one-letter names.
+pub fn texts(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<String>>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    let not_a_list = || {
+        PyTypeError::new_err(format!(
+            "{name} = {}: expected a list of str, got {}",
+            repr(value),
+            type_name(value)
+        ))
+    };
+    if value.is_instance_of::<PyString>() {
+        return Err(not_a_list());
+    }
+    value
+        .try_iter()
+        .map_err(|_| not_a_list())?
+        .enumerate()
+        .map(|(i, v)| typed(&v?, &format!("{name}[{i}]"), "a str"))
+        .collect::<PyResult<Vec<_>>>()
+        .map(Some)
+}
+
+/// Extractors of arguments that PyO3 would convert itself, each naming its argument.
+macro_rules! typed_arguments {
+    ($($name:ident: $t:ty = $expected:literal),* $(,)?) => {$(
+        #[doc = concat!("`", stringify!($name), "`: ", $expected, ".")]
+        pub fn $name<'py>(value: &Bound<'py, PyAny>) -> PyResult<$t> {
+            typed(value, stringify!($name), $expected)
+        }
+    )*};
+}
+typed_arguments!(
+    case: Option<PyRef<'py, crate::case::PyCase>> = "a rocs.Case or None",
+    problem: Bound<'py, PyDict> = "a dict (a SALib problem)",
+    values: Bound<'py, PyDict> = "a dict {path: value}",
+    path: String = "a str (a dotted case path)",
+    text: String = "a str (TOML text)",
+    source_name: String = "a str",
+    method: String = "a str",
+    objective: String = "a str",
+    joint: bool = "a bool",
+    second_order: bool = "a bool",
+);
+
+/// `path` of a file: a str or os.PathLike (PyO3's message did not name the argument).
+pub fn file_path(value: &Bound<'_, PyAny>) -> PyResult<std::path::PathBuf> {
+    typed(value, "path", "a str or os.PathLike")
+}
+
+/// `paths`: a list of case paths or labels, or `None`.
+pub fn paths(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<String>>> {
+    texts(value, "paths")
+}
+
+/// `outputs`: a list of statistic names, or `None`.
+pub fn outputs(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<String>>> {
+    texts(value, "outputs")
+}

@@ -143,7 +143,7 @@ impl PyRun {
 #[pyo3(signature = (case, speed_kmh))]
 pub fn simulate(
     py: Python<'_>,
-    case: Option<PyRef<'_, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
 ) -> PyResult<PyRun> {
     let case = case_at_speed(case, speed_kmh)?;
@@ -187,7 +187,7 @@ pub fn simulate(
 #[pyo3(signature = (case, speed_kmh))]
 pub fn check_discretisation<'py>(
     py: Python<'py>,
-    case: Option<PyRef<'_, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let case = case_at_speed(case, speed_kmh)?;

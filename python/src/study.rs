@@ -249,7 +249,7 @@ pub fn sweep(
     space: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
     #[pyo3(from_py_with = crate::convert::steps)] steps: usize,
-    case: Option<PyRef<'_, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<PyStudyResult> {
@@ -322,13 +322,13 @@ pub fn sobol(
     space: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::convert::samples)] samples: usize,
     #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
-    outputs: Option<Vec<String>>,
-    second_order: bool,
+    #[pyo3(from_py_with = crate::convert::outputs)] outputs: Option<Vec<String>>,
+    #[pyo3(from_py_with = crate::convert::second_order)] second_order: bool,
     #[pyo3(from_py_with = crate::convert::scramble)] scramble: Option<u64>,
     #[pyo3(from_py_with = crate::convert::resamples)] resamples: usize,
     #[pyo3(from_py_with = crate::convert::conf_level)] conf_level: f64,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
-    case: Option<PyRef<'_, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<PyStudyResult> {
@@ -435,20 +435,23 @@ least {needed} points and evaluations after it: give budget >= {}",
 /// ``result.data``: ``optimum.json`` (designs, optimiser logs). Ctrl-C is honoured when the
 /// campaign ends (the library's optimisers have no cancellation point).
 #[pyfunction]
-#[pyo3(signature = (space = None, speeds_kmh = None, method = "all", objective = "std", *, joint = false, weights = None, budget = 100, initial = None, seed = 0, case = None, threads = None))]
+#[pyo3(signature = (space = None, speeds_kmh = None, method = "all".into(), objective = "std".into(), *, joint = false, weights = None, budget = 100, initial = None, seed = 0, case = None, threads = None))]
+#[pyo3(
+    text_signature = "(space=None, speeds_kmh=None, method=\"all\", objective=\"std\", *, joint=False, weights=None, budget=100, initial=None, seed=0, case=None, threads=None)"
+)]
 #[allow(clippy::too_many_arguments)] // the Python keyword arguments
 pub fn optimise(
     py: Python<'_>,
     space: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::convert::speeds_kmh)] speeds_kmh: Option<Vec<f64>>,
-    method: &str,
-    objective: &str,
-    joint: bool,
+    #[pyo3(from_py_with = crate::convert::method)] method: String,
+    #[pyo3(from_py_with = crate::convert::objective)] objective: String,
+    #[pyo3(from_py_with = crate::convert::joint)] joint: bool,
     #[pyo3(from_py_with = crate::convert::weights)] weights: Option<Vec<f64>>,
     #[pyo3(from_py_with = crate::convert::budget)] budget: usize,
     #[pyo3(from_py_with = crate::convert::initial)] initial: Option<usize>,
     #[pyo3(from_py_with = crate::convert::seed)] seed: u64,
-    case: Option<PyRef<'_, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'_, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
 ) -> PyResult<PyStudyResult> {
     let (tree, speeds) = tree_at(case, speeds_kmh)?;
@@ -456,7 +459,7 @@ pub fn optimise(
         Some(s) => space_from(s, &tree)?,
         None => Space::builtin("paper5", &tree).map_err(errors::study)?,
     };
-    let name = method;
+    let name = method.as_str();
     let method: Method = serde_json::from_value(json!(method)).map_err(|_| {
         errors::study(format!(
             "method = {method:?}: must be one of \"nn-ga\", \"ego\", \"direct\", \"both\", \"all\""
@@ -470,7 +473,7 @@ pub fn optimise(
         case_toml: tree.to_toml_string(),
         space,
         speeds_kmh: speeds,
-        quantity: Quantity::parse(objective).map_err(errors::study)?,
+        quantity: Quantity::parse(&objective).map_err(errors::study)?,
         joint,
         weights: weights.unwrap_or_default(),
         method,
