@@ -69,34 +69,68 @@ where
                 threads.map_or("all cores'".into(), |n| n.to_string())
             ))
         })?;
-    let cancel = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
+    let mut reported = usize::MAX;
+    let report = || match progress {
+        Some(callback) => {
+            let now = done.load(Ordering::Relaxed);
+            if now != reported {
+                reported = now;
+                callback.call1((now, n))?;
+            }
+            Ok(())
+        }
+        None => Ok(()),
+    };
+    let out: Vec<Option<Vec<T>>> = interruptible(py, report, |cancel| {
+        pool.install(|| {
+            (0..n.div_ceil(group))
+                .into_par_iter()
+                .map(|g| {
+                    let range = g * group..((g + 1) * group).min(n);
+                    (!cancel.load(Ordering::Relaxed)).then(|| {
+                        let r = jobs(range.clone());
+                        done.fetch_add(range.len(), Ordering::Relaxed);
+                        r
+                    })
+                })
+                .collect()
+        })
+    })?;
+    Ok(out
+        .into_iter()
+        .flat_map(|r| r.expect("no job is skipped without a cancel"))
+        .collect())
+}
+
+/// Runs `work(cancel)` on a worker thread while this thread, with the GIL released, waits for
+/// it and wakes every [`SIGNAL_POLL`] to let Python handle signals, then calls `poll` (with
+/// the GIL). An exception from either (Ctrl-C's `KeyboardInterrupt`) sets `cancel`, for `work`
+/// to stop at its next check, and is returned once `work` has returned.
+pub fn interruptible<T, W>(
+    py: Python<'_>,
+    mut poll: impl FnMut() -> PyResult<()>,
+    work: W,
+) -> PyResult<T>
+where
+    T: Send,
+    W: FnOnce(&AtomicBool) -> T + Send,
+{
+    let cancel = AtomicBool::new(false);
     let (done_tx, done_rx) = mpsc::channel::<()>();
     // Shared with the GIL-free closure below, which must be `Send`.
     let done_rx = Mutex::new(done_rx);
     std::thread::scope(|scope| {
         let worker = scope.spawn({
-            let (pool, cancel, done, jobs) = (&pool, &cancel, &done, &jobs);
+            let cancel = &cancel;
             move || {
-                let out: Vec<Option<Vec<T>>> = pool.install(|| {
-                    (0..n.div_ceil(group))
-                        .into_par_iter()
-                        .map(|g| {
-                            let range = g * group..((g + 1) * group).min(n);
-                            (!cancel.load(Ordering::Relaxed)).then(|| {
-                                let r = jobs(range.clone());
-                                done.fetch_add(range.len(), Ordering::Relaxed);
-                                r
-                            })
-                        })
-                        .collect()
-                });
+                let out = work(cancel);
                 let _ = done_tx.send(());
                 out
             }
         });
-        let mut reported = usize::MAX;
         loop {
+            // A worker that panicked dropped its sender: disconnected, finished.
             let finished = matches!(
                 py.detach(|| done_rx
                     .lock()
@@ -104,15 +138,7 @@ where
                     .recv_timeout(SIGNAL_POLL)),
                 Ok(()) | Err(RecvTimeoutError::Disconnected)
             );
-            let mut status = py.check_signals();
-            if let (Some(callback), Ok(())) = (progress, &status) {
-                let now = done.load(Ordering::Relaxed);
-                if now != reported {
-                    reported = now;
-                    status = callback.call1((now, n)).map(|_| ());
-                }
-            }
-            if let Err(interrupt) = status {
+            if let Err(interrupt) = py.check_signals().and_then(|()| poll()) {
                 cancel.store(true, Ordering::Relaxed);
                 let _ = py.detach(|| worker.join());
                 return Err(interrupt);
@@ -121,13 +147,8 @@ where
                 break;
             }
         }
-        let out = py
-            .detach(|| worker.join())
-            .map_err(|_| PanicException::new_err("a rocs worker thread panicked"))?;
-        Ok(out
-            .into_iter()
-            .flat_map(|r| r.expect("no job is skipped without a cancel"))
-            .collect())
+        py.detach(|| worker.join())
+            .map_err(|_| PanicException::new_err("a rocs worker thread panicked"))
     })
 }
 
@@ -324,25 +345,32 @@ fn run_jobs(
     Ok(results.into_iter().map(|r| r.expect("checked")).collect())
 }
 
-/// A 2-D float array (any array-like of ints or floats) as rows. Bool, complex, date, string
-/// and object arrays are refused, not cast (NumPy drops an imaginary part, makes `True` 1.0,
-/// a date its day number, `None` NaN), as are masked arrays with a masked value.
-fn matrix_rows(py: Python<'_>, x: &Bound<'_, PyAny>, columns: usize) -> PyResult<Vec<Vec<f64>>> {
+/// The 2-D float array `name` (any array-like of ints or floats) as rows. Bool, complex, date,
+/// string and object arrays are refused, not cast (NumPy drops an imaginary part, makes `True`
+/// 1.0, a date its day number, `None` NaN), as are masked arrays with a masked value, and a
+/// bool among the numbers of a list (`asarray([[1.89e5, True]])` is a float array, with 1.0).
+fn matrix_rows(
+    py: Python<'_>,
+    x: &Bound<'_, PyAny>,
+    name: &str,
+    columns: usize,
+) -> PyResult<Vec<Vec<f64>>> {
     let numpy = py.import("numpy")?;
     if numpy
         .getattr("ma")?
         .call_method1("is_masked", (x,))?
         .is_truthy()?
     {
-        return Err(PyValueError::new_err(
-            "the sample matrix has masked values: give every value (numpy.ma.filled)",
-        ));
+        return Err(PyValueError::new_err(format!(
+            "{name}: the sample matrix has masked values: give every value (numpy.ma.filled)"
+        )));
     }
     let dtype = numpy.call_method1("asarray", (x,))?.getattr("dtype")?;
     let kind: String = dtype.getattr("kind")?.extract()?;
     if !matches!(kind.as_str(), "f" | "i" | "u") {
         return Err(PyTypeError::new_err(format!(
-            "the sample matrix has dtype {}: expected a float or integer array (values in SI units)",
+            "{name}: the sample matrix has dtype {}: expected a float or integer array (values \
+in SI units)",
             dtype.str()?
         )));
     }
@@ -351,8 +379,18 @@ fn matrix_rows(py: Python<'_>, x: &Bound<'_, PyAny>, columns: usize) -> PyResult
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
     if ndim != 2 || shape[1] != columns {
         return Err(PyValueError::new_err(format!(
-            "the sample matrix has shape {shape:?}: expected (rows, {columns}), one column per parameter"
+            "{name}: the sample matrix has shape {shape:?}: expected (rows, {columns}), one \
+column per parameter"
         )));
+    }
+    // A NumPy array's dtype says all; anything else (lists) may hide a bool among its numbers.
+    if !x.is_instance(&numpy.getattr("ndarray")?)? {
+        let items = numpy.call_method1("asarray", (x, "object"))?;
+        for (i, row) in items.try_iter()?.enumerate() {
+            for (j, v) in row?.try_iter()?.enumerate() {
+                crate::convert::refuse_bool(&v?, &format!("{name}[{i}][{j}]"))?;
+            }
+        }
     }
     let array: PyReadonlyArray2<f64> = array.extract()?;
     Ok(array
@@ -409,8 +447,8 @@ pub fn simulate_many<'py>(
     py: Python<'py>,
     cases: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
-    paths: Option<Vec<String>>,
-    case: Option<PyRef<'py, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::paths)] paths: Option<Vec<String>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -420,7 +458,7 @@ pub fn simulate_many<'py>(
             let tree = base_tree(case);
             let paths: Vec<String> = names.iter().map(|n| resolve(n)).collect();
             check_paths(&tree, &paths)?;
-            let rows = matrix_rows(py, cases, paths.len())?;
+            let rows = matrix_rows(py, cases, "cases", paths.len())?;
             Jobs::Matrix { tree, paths, rows }
         }
         None => {
@@ -429,16 +467,20 @@ pub fn simulate_many<'py>(
                     "simulate_many: `case` is the base of a parameter matrix; give `paths` too",
                 ));
             }
+            let not_cases = || {
+                PyTypeError::new_err(format!(
+                    "cases = {}: expected a list of rocs.Case, or a 2-D array of values with \
+paths=[...]",
+                    crate::convert::repr(cases)
+                ))
+            };
             let trees = cases
-                .try_iter()?
+                .try_iter()
+                .map_err(|_| not_cases())?
                 .map(|c| {
                     c?.cast::<PyCase>()
                         .map(|c| c.borrow().tree.clone())
-                        .map_err(|_| {
-                            PyTypeError::new_err(
-                                "simulate_many: expected a list of rocs.Case, or a 2-D array of values with paths=[...]",
-                            )
-                        })
+                        .map_err(|_| not_cases())
                 })
                 .collect::<PyResult<Vec<_>>>()?;
             Jobs::Cases(trees)
@@ -509,7 +551,7 @@ pub fn problem_paths(problem: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
 }
 
 fn quantity(name: &Bound<'_, PyAny>) -> PyResult<Quantity> {
-    let text: String = name.extract()?;
+    let text: String = crate::convert::typed(name, "output", "a str")?;
     Quantity::parse(&text).map_err(|_| {
         errors::study(format!(
             "output = {text:?}: must be one of std, mean, max, min, stat_max, stat_min, contact_loss"
@@ -547,11 +589,11 @@ fn quantity(name: &Bound<'_, PyAny>) -> PyResult<Quantity> {
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn evaluate<'py>(
     py: Python<'py>,
-    problem: &Bound<'py, PyDict>,
+    #[pyo3(from_py_with = crate::convert::problem)] problem: Bound<'py, PyDict>,
     X: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
     output: Option<&Bound<'py, PyAny>>,
-    case: Option<PyRef<'py, PyCase>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
     #[pyo3(from_py_with = crate::convert::threads)] threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -560,7 +602,13 @@ pub fn evaluate<'py>(
         None => (vec![Quantity::Std], true),
         Some(o) if o.is_instance_of::<PyString>() => (vec![quantity(o)?], true),
         Some(o) => (
-            o.try_iter()?
+            o.try_iter()
+                .map_err(|_| {
+                    PyTypeError::new_err(format!(
+                        "output = {}: expected a statistic's name or a list of them",
+                        crate::convert::repr(o)
+                    ))
+                })?
                 .map(|q| quantity(&q?))
                 .collect::<PyResult<Vec<_>>>()?,
             false,
@@ -573,9 +621,9 @@ contact_loss",
         ));
     }
     let tree = base_tree(case);
-    let paths = problem_paths(problem)?;
+    let paths = problem_paths(&problem)?;
     check_paths(&tree, &paths)?;
-    let rows = matrix_rows(py, X, paths.len())?;
+    let rows = matrix_rows(py, X, "X", paths.len())?;
     let summaries = run_jobs(
         py,
         Jobs::Matrix { tree, paths, rows },
@@ -600,18 +648,23 @@ contact_loss",
 /// σ = range/4, truncated to the bounds).
 ///
 /// * ``space``: ``"paper13"`` (the paper's 13 variables, ±20 %), ``"paper5"`` (its 5
-///   optimisation variables), or the TOML text of a space file (``[[parameter]]`` tables).
+///   optimisation variables), the TOML text of a space file (``[[parameter]]`` tables) or its
+///   path, as for :func:`rocs.sweep`.
 /// * ``case``: the case whose values are the nominal ones (default: the reference case).
 #[pyfunction]
-#[pyo3(signature = (space = "paper13", case = None))]
+#[pyo3(signature = (space = None, case = None))]
+#[pyo3(text_signature = "(space=\"paper13\", case=None)")]
 pub fn salib_problem<'py>(
     py: Python<'py>,
-    space: &str,
-    case: Option<PyRef<'py, PyCase>>,
+    space: Option<&Bound<'py, PyAny>>,
+    #[pyo3(from_py_with = crate::convert::case)] case: Option<PyRef<'py, PyCase>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rocs::study::space::Distribution;
     let tree = base_tree(case);
-    let space = crate::study::space_from(&PyString::new(py, space).into_any(), &tree)?;
+    let space = match space {
+        Some(s) => crate::study::space_from(s, &tree)?,
+        None => rocs::study::space::Space::builtin("paper13", &tree).map_err(errors::study)?,
+    };
     let mut bounds = Vec::new();
     let mut dists = Vec::new();
     for p in &space.parameters {
