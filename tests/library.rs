@@ -270,6 +270,38 @@ fn optimize_initial_is_checked_as_the_help_says_and_reaches_the_nn_ga() {
     );
     spec.initial = 7;
     assert!(campaign::validate(&spec).is_ok());
+    // The default is the method's: DIRECT on one variable needs D + 2 = 3 points, not the
+    // NN-GA's 7 (a budget of 6 was refused for an initial design it did not need); a budget
+    // too small for the method names the budget and the smallest that works.
+    let one: Space = Space::from_toml(
+        "[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n",
+        "space",
+        &tree,
+    )
+    .unwrap();
+    assert_eq!(campaign::default_initial(Method::Direct, 1, 6), 3);
+    assert_eq!(campaign::default_initial(Method::Both, 1, 20), 7);
+    assert_eq!(campaign::default_initial(Method::NnGa, 5, 100), 25);
+    let small = CampaignSpec {
+        space: one,
+        method: Method::Direct,
+        budget: 6,
+        initial: campaign::default_initial(Method::Direct, 1, 6),
+        ..spec.clone()
+    };
+    assert!(campaign::validate(&small).is_ok());
+    let err = campaign::validate(&CampaignSpec {
+        budget: 3,
+        ..small.clone()
+    })
+    .unwrap_err();
+    assert!(
+        err.is_input_error()
+            && err
+                .to_string()
+                .starts_with("`budget` = 3: must be at least 4: the method needs an initial design of 3 points for D = 1"),
+        "{err}"
+    );
     spec.initial = 10;
     spec.budget = 14;
     let result = campaign::run(&spec, &NoProgress).unwrap();

@@ -234,7 +234,6 @@ def optimise(
 ) -> StudyResult:
     """Minimise a statistic over design variables, as ``rocs optimize`` (``method``:
     ``"nn-ga"``, ``"ego"``, ``"direct"`` (CMA-ES), ``"both"`` or ``"all"``; default initial
-    design: the CLI's (5 D maximin-LHS points, at most half the budget, at least the NN-GA's
-    need) when below the budget, else at least what the method needs (D + 2 for EGO and
-    CMA-ES); default space ``paper5``). Table: the rows
+    design: the CLI's (5 D maximin-LHS points, at most half the budget, at least what the
+    method needs: the NN-GA's committee when it runs, else D + 2); default space ``paper5``). Table: the rows
     of ``optimum.csv``; data: ``optimum.json``."""

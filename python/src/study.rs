@@ -12,7 +12,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 use rocs::case::CaseTree;
 use rocs::simulation::Quantity;
 use rocs::study::batch::JobRecord;
-use rocs::study::campaign::{self, Algorithm, CampaignSpec, Method};
+use rocs::study::campaign::{self, CampaignSpec, Method};
 use rocs::study::plan::{SensitivitySpec, Study, StudySpec, SweepSpec};
 use rocs::study::sobol_study::SobolResult;
 use rocs::study::space::Space;
@@ -378,34 +378,6 @@ pub fn sobol(
     result(py, "sobol", &rows, &sobol)
 }
 
-/// The default initial design of `method` for `d` variables and `budget` evaluations:
-/// `campaign::default_initial`, the CLI's, where it is below the budget, so that the results
-/// equal `rocs optimize`'s; else 5 D points, at most half the budget, at least what the
-/// method's optimisers need as `campaign::validate` counts it (the NN-GA's committee; D + 2
-/// for EGO and CMA-ES). The CLI's default is the NN-GA's need for every method:
-/// `method="direct"` with a budget of 6 on one variable was refused for an initial design of
-/// 7 it did not need. A budget too small for the method is an error naming the budget.
-fn default_initial(method: Method, name: &str, d: usize, budget: usize) -> PyResult<usize> {
-    let needed = if method.algorithms().contains(&Algorithm::NnGa) {
-        rocs::study::optimise::NnGa::default().required_initial(d)
-    } else {
-        d + 2
-    };
-    if budget <= needed {
-        return Err(errors::study(format!(
-            "budget = {budget}: method {name:?} on {d} variables needs an initial design of at \
-least {needed} points and evaluations after it: give budget >= {}",
-            needed + 1
-        )));
-    }
-    let cli = campaign::default_initial(d, budget);
-    Ok(if cli < budget {
-        cli
-    } else {
-        (5 * d).min(budget / 2).max(needed)
-    })
-}
-
 /// optimise(space="paper5", speeds_kmh=None, method="all", objective="std", *, joint=False, weights=None, budget=100, initial=None, seed=0, case=None, threads=None) -> StudyResult
 ///
 /// Minimises a contact-force statistic over design variables, as ``rocs optimize``: the paper's
@@ -423,8 +395,7 @@ least {needed} points and evaluations after it: give budget >= {}",
 ///   the target each), 1 to 10 000; ``weights`` only with ``joint``; ``initial``: points of
 ///   the initial design shared by the optimisers, below the budget and at least what the
 ///   method needs (the NN-GA's committee: 7 for one variable, 9 for five; D + 2 for ``"ego"``
-///   and ``"direct"``); default: the CLI's (5 D, at most half the budget, at least the
-///   NN-GA's need) when below the budget, else 5 D, at most half the budget, at least the
+///   and ``"direct"``); default: the CLI's, 5 D, at most half the budget, at least the
 ///   method's need.
 ///   ``seed``: seed of both optimisers.
 /// * ``case``: the nominal case (default: the reference case). ``threads``: worker threads
@@ -459,16 +430,13 @@ pub fn optimise(
         Some(s) => space_from(s, &tree)?,
         None => Space::builtin("paper5", &tree).map_err(errors::study)?,
     };
-    let name = method.as_str();
     let method: Method = serde_json::from_value(json!(method)).map_err(|_| {
         errors::study(format!(
             "method = {method:?}: must be one of \"nn-ga\", \"ego\", \"direct\", \"both\", \"all\""
         ))
     })?;
-    let initial = match initial {
-        Some(n) => n,
-        None => default_initial(method, name, space.dimension(), budget)?,
-    };
+    let initial =
+        initial.unwrap_or_else(|| campaign::default_initial(method, space.dimension(), budget));
     let spec = CampaignSpec {
         case_toml: tree.to_toml_string(),
         space,

@@ -148,14 +148,15 @@ M1 = '[[parameter]]\npath = "pantograph.masses[0]"\nname = "m1"\nrange_pct = 20\
 
 
 def test_the_default_initial_design_is_the_methods():
-    # CMA-ES needs D + 2 = 3 initial points on one variable; the NN-GA's 7 were asked of every
+    # DIRECT needs D + 2 = 3 initial points on one variable; the NN-GA's 7 were asked of every
     # method, so a budget of 6 was refused ("initial design = 7: ... below the budget (6)").
+    # The default is the library's (campaign::default_initial), shared with `rocs optimize`.
     r = rocs.optimise(M1, speeds_kmh=[150], method="direct", budget=6, threads=1)
     assert r.table["evaluations"][r.table["design"].index("rocs direct")] <= 6
     # A budget too small for the method names the budget and the smallest that works.
-    with pytest.raises(rocs.StudyError, match=r'^budget = 3: method "direct" on 1 variables .* budget >= 4$'):
+    with pytest.raises(rocs.StudyError, match=r'^`budget` = 3: must be at least 4: the method needs an initial design of 3 points for D = 1'):
         rocs.optimise(M1, speeds_kmh=[150], method="direct", budget=3)
-    with pytest.raises(rocs.StudyError, match=r'^budget = 7: method "nn-ga" .* at least 7 points .* budget >= 8$'):
+    with pytest.raises(rocs.StudyError, match=r'^`budget` = 7: must be at least 8: the method needs an initial design of 7 points'):
         rocs.optimise(M1, speeds_kmh=[150], method="nn-ga", budget=7)
 
 

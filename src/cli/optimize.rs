@@ -89,7 +89,8 @@ pub struct OptimizeArgs {
     #[arg(long, default_value_t = 100)]
     budget: usize,
     /// Points of the initial design shared by the methods, below --budget (default 5 D for D
-    /// design variables, at most half the budget, at least what the NN-GA's committee needs).
+    /// design variables, at most half the budget, at least what the methods need: the NN-GA's
+    /// committee when it runs, else D + 2).
     #[arg(long)]
     initial: Option<usize>,
     /// Initial design: `lhs` (maximin Latin hypercube) or `lhs+corners` (box corners, centre,
@@ -121,9 +122,11 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         weights: args.weights.clone(),
         method: args.method.into(),
         budget: args.budget,
-        initial: args
-            .initial
-            .unwrap_or(campaign::default_initial(d, args.budget)),
+        initial: args.initial.unwrap_or(campaign::default_initial(
+            args.method.into(),
+            d,
+            args.budget,
+        )),
         initial_design: match args.initial_design {
             Design::Lhs => rocs::study::optimise::InitialDesign::Lhs,
             Design::LhsCorners => rocs::study::optimise::InitialDesign::LhsCorners,

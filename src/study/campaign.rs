@@ -245,12 +245,25 @@ fn setting(name: &str, value: impl ToString, allowed: impl Into<String>) -> Stud
     }
 }
 
-/// Default size of the initial design for `dimension` design variables and `budget`
-/// evaluations: 5 D points, at most half the budget, at least what the NN-GA's committee needs.
-pub fn default_initial(dimension: usize, budget: usize) -> usize {
+/// Fewest points of the initial design `method` needs for `dimension` design variables: what
+/// the NN-GA's committee needs when the NN-GA runs (the methods of one campaign share the
+/// design), D + 2 otherwise.
+pub fn required_initial(method: Method, dimension: usize) -> usize {
+    if method.algorithms().contains(&Algorithm::NnGa) {
+        NnGa::default().required_initial(dimension)
+    } else {
+        dimension + 2
+    }
+}
+
+/// Default size of the initial design of `method` for `dimension` design variables and
+/// `budget` evaluations: 5 D points, at most half the budget, at least what the method needs
+/// ([`required_initial`]; until session 15 the NN-GA's need for every method, so DIRECT on
+/// one variable with a budget of 6 was refused for an initial design of 7 it did not need).
+pub fn default_initial(method: Method, dimension: usize, budget: usize) -> usize {
     (5 * dimension)
         .min(budget / 2)
-        .max(crate::study::optimise::NnGa::default().required_initial(dimension))
+        .max(required_initial(method, dimension))
 }
 
 /// The targets of a valid `spec`: one per speed, or one joint target with the weights.
@@ -279,11 +292,18 @@ pub fn validate(spec: &CampaignSpec) -> Result<Vec<Vec<(f64, f64)>>, StudyError>
         ));
     }
     let d = spec.space.dimension();
-    let needed = if spec.method.algorithms().contains(&Algorithm::NnGa) {
-        NnGa::default().required_initial(d)
-    } else {
-        d + 2
-    };
+    let needed = required_initial(spec.method, d);
+    if spec.budget <= needed {
+        return Err(setting(
+            "budget",
+            spec.budget,
+            format!(
+                "at least {}: the method needs an initial design of {needed} points for D = {d} \
+design variables, and evaluations after it",
+                needed + 1
+            ),
+        ));
+    }
     if !(spec.initial >= needed && spec.initial < spec.budget) {
         return Err(setting(
             "initial design",
