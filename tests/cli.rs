@@ -412,7 +412,9 @@ fn modes_text_claims_only_what_it_computes() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("m.json")).unwrap()).unwrap();
     // Each coincidence speed printed is one where k·v/L equals the mode, computed here again.
     let l = m["span_length_m"].as_f64().unwrap();
-    for c in m["coincidences"].as_array().unwrap() {
+    let coincidences = m["coincidences"].as_array().unwrap();
+    assert!(!coincidences.is_empty(), "{m}");
+    for c in coincidences {
         let (v, k, f) = (
             c["speed_kmh"].as_f64().unwrap(),
             c["harmonic"].as_f64().unwrap(),
@@ -541,7 +543,9 @@ fn joint_optimize_shows_the_joint_objective_and_every_speeds_statistics() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("o/optimum.json")).unwrap())
             .unwrap();
     // The objective is the weighted mean of σ at 90 and 120 km/h, weights 1 and 2.
-    for d in opt["designs"].as_array().unwrap() {
+    let designs = opt["designs"].as_array().unwrap();
+    assert!(!designs.is_empty(), "{opt}");
+    for d in designs {
         let s = |i: usize| d["summaries"][i]["std_N"].as_f64().unwrap();
         let expected = (s(0) + 2.0 * s(1)) / 3.0;
         assert!((d["objective"].as_f64().unwrap() - expected).abs() < 1e-12 * expected);

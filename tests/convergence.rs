@@ -217,6 +217,13 @@ fn the_paper_discretisation_is_not_converged_at_90_kmh_and_the_check_says_so() {
             "{name}: estimated error {} N below the actual {actual} N",
             s.estimated_error
         );
+        // And not so far above it that a converged run would be called unconverged
+        // (measured 1.3–2.1 ×, docs/model.md).
+        assert!(
+            s.estimated_error <= 3.0 * actual,
+            "{name}: estimated error {} N more than 3 × the actual {actual} N",
+            s.estimated_error
+        );
     }
     assert!(check.worst_error_pct() > 0.5);
     // Its sentence follows the numbers: at 90 km/h the time step moved the statistics more;

@@ -584,8 +584,10 @@ fn a_harmonic_irregularity_on_a_rigid_rail_gives_the_chain_frequency_response() 
     eprintln!(
         "irregularity: force amplitude {amplitude:.4} N (closed form {amplitude_exact:.4} N), phase error {phase_error:.2e} rad"
     );
-    assert!(relative(amplitude, amplitude_exact) < 2e-3);
-    assert!(phase_error < 2e-3);
+    // Measured 7e-5 and 8e-6 rad at the automatic 0.5 ms step; Newmark's period error there is
+    // (ωΔt)²/12 = 1.3e-5, amplified near the chain's resonance.
+    assert!(relative(amplitude, amplitude_exact) < 5e-4);
+    assert!(phase_error < 1e-4);
     assert!(amplitude_exact > 5.0, "the check is not trivial");
 }
 

@@ -321,6 +321,8 @@ fn optimize_reports_only_verified_simulations_and_is_reproducible() {
     let csv = read(dir.join("a/optimum.csv"));
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    // The optimisers' designs and the paper's (the loop below re-simulates each).
+    assert!(csv.lines().count() >= 4, "{csv}");
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         // Re-simulate the design with `rocs simulate` and compare σ to the last digit.

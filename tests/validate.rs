@@ -147,7 +147,8 @@ fn simulate_writes_a_spectrum_whose_integral_is_the_variance_and_a_histogram() {
         raw_integral / var(raw),
         filtered_integral / r.summary.statistics.std.powi(2)
     );
-    assert!(raw_err < 1e-9 && filtered_err < 1e-9);
+    // Measured 3.4e-15: Parseval holds to rounding.
+    assert!(raw_err < 1e-13 && filtered_err < 1e-13);
     // Against the plain variance the estimate differs: this force is not stationary over the
     // window (the panhead's free vibration beats with the span forcing), and the Hann weights
     // favour the middle of the segments. The difference is bounded, not zero.
@@ -319,12 +320,26 @@ fn synthetic_line_test_passes_with_a_small_perturbation_in_every_record_format()
         &force,
     );
     let base = check_validation(&dir, "pos.csv", &[], &perturbed, &reference, 0.0);
-    let mean_rel = row(&base, "mean_N")["relative_difference"]
-        .as_f64()
-        .unwrap();
+    let mean = row(&base, "mean_N");
+    let mean_rel = mean["relative_difference"].as_f64().unwrap();
+    // docs/validation.md: (simulated − measured) / |measured|, here the reference run's mean
+    // against the perturbed one's (the noise moves the measured mean by ≈ 1e-4 of it).
+    let (r, p) = (
+        reference.summary.statistics.mean,
+        perturbed.summary.statistics.mean,
+    );
     assert!(
-        (mean_rel - (-margin)).abs() < 0.005,
-        "{mean_rel} vs −{margin}"
+        (mean_rel - (r - p) / p).abs() < 1e-3,
+        "{mean_rel} vs {}",
+        (r - p) / p
+    );
+    let (simulated, measured) = (
+        mean["simulated"].as_f64().unwrap(),
+        mean["measured"].as_f64().unwrap(),
+    );
+    assert!(
+        (mean_rel - (simulated - measured) / measured.abs()).abs() < 1e-12,
+        "{mean}"
     );
 
     // Time [s] and force [kN], gzip-compressed, with a column order and names of its own.

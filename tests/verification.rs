@@ -63,9 +63,14 @@ fn relative(a: f64, b: f64) -> f64 {
 
 #[test]
 fn midspan_load_on_a_long_continuous_beam_deflects_by_the_closed_form() {
-    // Infinite continuous beam on rigid supports, load P at mid-span of one span:
-    // w = 0.0109275 P L³ / EI. 21 spans approximate "infinite" (the influence decays by
-    // ≈ 0.268 per span); Hermite elements are exact for nodal loads. Tolerance 0.1 %.
+    // Infinite continuous beam on rigid supports, load P at mid-span of one span, by the
+    // three-moment equation: the support moments decay by r = √3 − 2 per span, so at the
+    // loaded span's supports M + 4M + rM = −3PL/8 (the mid-span load's 6Aā/L), and the
+    // mid-span deflection is the simple span's PL³/48EI plus 2 M L²/16EI:
+    // w = (1/48 − 3/(64 (5 + r))) P L³/EI = 0.0109275 P L³/EI. 21 spans approximate
+    // "infinite" (the influence falls by |r| per span, |r|¹⁰ = 2e-6 at the ends, and the
+    // ends' share of w is that squared); Hermite elements are exact for nodal loads.
+    // Tolerance 1e-8.
     let r = reference_rail();
     let (l, p) = (8.0, 1000.0);
     let model = on_rigid_supports(&r, l, 21, 4);
@@ -74,12 +79,14 @@ fn midspan_load_on_a_long_continuous_beam_deflects_by_the_closed_form() {
     model.add_point_load(x, -p, &mut load);
     let u = statics::displacement(&model.structure, &load).unwrap();
     let w = -model.displacement_at(x, &u);
-    let exact = 0.0109275 * p * l.powi(3) / r.bending_stiffness;
+    let ratio = 3f64.sqrt() - 2.0;
+    let coefficient = 1.0 / 48.0 - 3.0 / (64.0 * (5.0 + ratio));
+    let exact = coefficient * p * l.powi(3) / r.bending_stiffness;
     eprintln!(
-        "continuous beam: w/(P L³/EI) = {:.7} (closed form 0.0109275)",
+        "continuous beam: w/(P L³/EI) = {:.10} (closed form {coefficient:.10})",
         w * r.bending_stiffness / (p * l.powi(3))
     );
-    assert!(relative(w, exact) < 1e-3, "w = {w}, closed form {exact}");
+    assert!(relative(w, exact) < 1e-8, "w = {w}, closed form {exact}");
 }
 
 #[test]
@@ -196,12 +203,14 @@ fn moving_force_amplification(alpha: f64) -> f64 {
 #[test]
 fn moving_constant_force_gives_the_classical_dynamic_amplification() {
     // Frýba, Vibration of Solids and Structures under Moving Loads: 1.7054 at α = 0.5 and
-    // 1.7317 at α = 0.62 (undamped; also reproduced by the modal series). Tolerance 1 %.
+    // 1.7317 at α = 0.62 (undamped; a 41-mode series over the same window gives 1.70545 and
+    // 1.73166). With 4000 steps per crossing and 24 elements the discretisation error is far
+    // below the 4 digits of the table: tolerance 1e-4 (half a unit of its last digit is 3e-5).
     for (alpha, expected) in [(0.5, 1.7054), (0.62, 1.7317)] {
         let daf = moving_force_amplification(alpha);
         eprintln!("moving force: α = {alpha}: amplification {daf:.4} (reference {expected})");
         assert!(
-            relative(daf, expected) < 0.01,
+            relative(daf, expected) < 1e-4,
             "α = {alpha}: {daf} vs {expected}"
         );
     }
@@ -210,7 +219,8 @@ fn moving_constant_force_gives_the_classical_dynamic_amplification() {
 #[test]
 fn average_acceleration_conserves_the_energy_of_undamped_free_vibration() {
     // Released from a static deflection, no damping, no load: E = ½vᵀMv + ½uᵀKu is an
-    // invariant of the trapezoidal rule for linear systems. Tolerance: drift ≤ 1e-6 relative.
+    // invariant of the trapezoidal rule for linear systems, so only rounding is left (measured
+    // 2.8e-13 over 3000 steps). Tolerance: drift ≤ 1e-10 relative.
     let case = Case::reference();
     let mut line = case.line.clone();
     line.n_spans = 4;
@@ -256,7 +266,7 @@ fn average_acceleration_conserves_the_energy_of_undamped_free_vibration() {
         "the structure did vibrate"
     );
     eprintln!("free vibration: largest relative energy drift over 3000 steps {worst:.2e}");
-    assert!(worst <= 1e-6, "energy drift {worst}");
+    assert!(worst <= 1e-10, "energy drift {worst}");
 }
 
 fn short_case(sets: &[&str]) -> Case {
@@ -342,20 +352,41 @@ fn sigma_at_150_kmh_is_converged_in_time_step_and_mesh() {
     );
 }
 
+/// The run starts from the standstill equilibrium: the rail's state satisfies `K u₀ = F_g +
+/// F₀ N(x₀)` (its weight and the pantograph's pre-load at the start point), and the contact's
+/// reference is the rail's height there, so the penalty law gives `F₀` at rest. (The first
+/// recorded sample is `F₀` by construction, not a check; and the first step of a run at speed
+/// is not either: moving off the pre-load's dent changes the force by newtons, 4.8 N in the
+/// first 0.5 ms at 120 km/h. How a run at walking pace follows the static force is below.)
 #[test]
-fn contact_force_starts_at_the_static_force() {
+fn a_run_starts_from_the_standstill_equilibrium() {
     let case = short_case(&[
         "line.n_spans=12",
         "evaluation.first_span=5",
         "evaluation.last_span=8",
     ]);
-    let run = simulation::run(&case, 120.0).unwrap();
-    assert_eq!(run.history.contact_force[0], case.pantograph.static_force);
-    // The pantograph's standstill equilibrium: z = 0 ⇒ panhead at w₀.
-    assert_eq!(
-        run.history.panhead_displacement[0],
-        run.history.rail_displacement[0]
+    let interaction = Interaction::new(&case).unwrap();
+    let rail = &interaction.rail;
+    let u0 = &interaction.standstill;
+    let (x0, f0) = (
+        interaction.collectors[0].start,
+        case.pantograph.static_force,
     );
+    let mut load = rail.structure.gravity_load.clone();
+    rail.add_point_load(x0, f0, &mut load);
+    let mut ku = vec![0.0; u0.len()];
+    rail.structure.stiffness.mul_add_into(u0, &mut ku);
+    let largest = load.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let residual = ku
+        .iter()
+        .zip(&load)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / largest;
+    eprintln!("standstill: residual of K u₀ = F_g + F₀ N(x₀) {residual:.1e} of the largest load");
+    assert!(residual < 1e-10, "residual {residual}");
+    let w0 = rail.displacement_at(x0, u0);
+    assert!(w0 < 0.0, "the rail sags under its weight: {w0}");
+    assert_eq!(interaction.contact().reference_displacement, w0);
 }
 
 #[test]

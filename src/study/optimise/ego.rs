@@ -312,18 +312,29 @@ mod tests {
     }
 
     /// Branin: Jones et al. (1998) report EGO within 1 % of the minimum after 28 evaluations
-    /// (21 initial); budget here 40 (20 initial).
+    /// (21 initial); budget here 40 (20 initial), in each of 5 seeds (README).
     #[test]
     fn branin_within_one_percent_in_40_evaluations() {
         let f = KnownProblem::branin();
-        let r = run(&f, 20, 40, 3);
-        eprintln!(
-            "ego Branin: {:.5} in {} evaluations",
-            r.value, r.evaluations
+        for seed in 0..5 {
+            let r = run(&f, 20, 40, seed);
+            eprintln!(
+                "ego Branin, seed {seed}: {:.5} in {} evaluations",
+                r.value, r.evaluations
+            );
+            assert!(
+                r.value <= f.minimum * 1.01,
+                "seed {seed}: {} vs {}",
+                r.value,
+                f.minimum
+            );
+            assert_eq!(r.history.len(), 40);
+        }
+        assert_eq!(
+            run(&f, 20, 40, 3),
+            run(&f, 20, 40, 3),
+            "same seed, same result"
         );
-        assert!(r.value <= f.minimum * 1.01, "{} vs {}", r.value, f.minimum);
-        assert_eq!(r.history.len(), 40);
-        assert_eq!(r, run(&f, 20, 40, 3), "same seed, same result");
     }
 
     /// Hartmann-6: Jones et al. (1998) report 121 evaluations to 1 % (61 initial); budget here
