@@ -1086,11 +1086,13 @@ fn simulate_writes_per_pantograph_statistics_and_columns() {
 /// the same standstill equilibrium. The rail matrices, the point-load weights and the static
 /// solve are rocs's (checked against closed forms above); the time integration, the coupling
 /// of the two contacts and the moving loads are independent. Both pantographs' forces agree to
-/// 0.05 N (of 110 N) at Δt = 0.1 ms, and the difference falls as Δt² (Newmark's order): the
-/// two computations converge to the same solution.
+/// 0.0125 N (of 110 N; asserted < 0.02 N) at Δt = 0.1 ms, and the difference falls as Δt²
+/// (Newmark's order): the two computations converge to the same solution. Extrapolated to
+/// Δt → 0 (Richardson, from 0.1 and 0.2 ms) rocs's forces are RK4's to 2.7e-5 N (asserted
+/// < 2e-4 N), which a 0.005 N offset of the reference exceeds 25-fold.
 #[test]
 fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
-    two_pantographs_against_runge_kutta("interpolated");
+    two_pantographs_against_runge_kutta("interpolated", 16.0);
 }
 
 /// With `interior_deflection = "static"` the contact point deflects by the Hermite
@@ -1100,22 +1102,47 @@ fn two_pantographs_in_motion_match_a_monolithic_runge_kutta_integration() {
 /// every evaluation).
 #[test]
 fn with_the_static_interior_deflection_two_pantographs_match_a_monolithic_integration() {
-    two_pantographs_against_runge_kutta("static");
+    two_pantographs_against_runge_kutta("static", 16.0);
 }
 
-fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
+/// Two pantographs 0.4 m apart on 1 m elements: their local unit responses overlap at every
+/// step, so rocs solves the coupled complementarity problem of the two contacts
+/// (`G_kl = N_kᵀ s_l`), and for 60 % of the time both contact points are in one element, 40 %
+/// in adjacent ones. The monolithic RK4 system couples them through the rail's state alone.
+/// Measured: 0.0283 N at Δt = 0.1 ms (asserted < 0.04 N; the error of rocs's step is larger
+/// than at 16 m, and still of second order: ratio 4.00 to 0.2 ms), 6.5e-5 N extrapolated.
+#[test]
+fn two_pantographs_close_together_match_a_monolithic_runge_kutta_integration() {
+    two_pantographs_against_runge_kutta("interpolated", 0.4);
+}
+
+/// The same with `interior_deflection = "static"`: when both contact points are in one
+/// element, each one's interior deflection includes the clamped–clamped element's deflection
+/// under the other's force (rocs's `RailModel::interior_cross`), so the RK4 closure solves the
+/// 2 × 2 penalty problem with the Euler–Bernoulli cross-Green function written here. The cross
+/// term reaches 0.089 N in the penalty law (`k_c G f`); without it the RK4 forces differ from
+/// rocs's by 0.106 N at 0.1 ms (ratio 1.5 to 0.2 ms), and with it 2 % too large by 1.9e-3 N
+/// extrapolated, so both assertions see it.
+#[test]
+fn with_the_static_interior_deflection_two_pantographs_close_together_match_a_monolithic_integration(
+) {
+    two_pantographs_against_runge_kutta("static", 0.4);
+}
+
+fn two_pantographs_against_runge_kutta(interior_deflection: &str, distance: f64) {
     let interior = format!("line.interior_deflection={interior_deflection}");
+    let trailing = format!("pantograph.trailing=[{{ distance = {distance:?} }}]");
     let sets = [
         "line.n_spans=6",
         "line.elements_per_span=8",
         "rail.beam=euler-bernoulli",
         "evaluation.from_m=20.0",
         "evaluation.to_m=28.0",
-        "pantograph.trailing=[{ distance = 16.0 }]",
+        trailing.as_str(),
         "pantograph.static_force=110.0",
         interior.as_str(),
     ];
-    let (kmh, distance) = (100.0, 16.0);
+    let kmh = 100.0;
     let v = kmh / 3.6;
     let rocs_forces = |dt: f64| {
         let c = case(
@@ -1155,25 +1182,56 @@ fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
     }
     let u0 = statics::displacement(s, &standstill_load).unwrap();
     let with_interior = interior_deflection == "static";
-    // (compliance [m/N], sag [m]) inside the element at x, from the closed forms.
-    let inside = |x: f64| {
+    // Inside an element of length l, with the nodes held (the nodal displacements are the
+    // exact static ones; what is missing is the element's deflection as a clamped–clamped
+    // Euler–Bernoulli beam). A unit upward force at distance a from the element's left node
+    // (b = l − a): fixed-end moment M_A = a b²/l² and reaction R_A = b² (3a + b)/l³ at the
+    // left end, so for x ≤ a, EI w″ = M_A − R_A x with w(0) = w′(0) = 0:
+    //   G(x, a) = b² x² (3 a l − (3a + b) x) / (6 EI l³),
+    // and for x ≥ a the mirror image (x → l − x, a ↔ b). At x = a: a³b³/(3 EI l³). Loads in
+    // other elements do not bend this one with its nodes held: the cross term is zero unless
+    // both points are in the same element (as rocs assumes, `RailModel::interior_cross`).
+    // The element's uniform weight q: q a² b²/(24 EI).
+    let green = |x: f64, y: f64| -> f64 {
         if !with_interior {
-            return (0.0, 0.0);
+            return 0.0;
+        }
+        let ((ex, xi), (ey, eta)) = (model.mesh.locate(x), model.mesh.locate(y));
+        if ex != ey {
+            return 0.0;
+        }
+        let l = model.mesh.elements[ex].length;
+        let (p, a) = (xi * l, eta * l);
+        let (p, a) = if p <= a { (p, a) } else { (l - p, l - a) };
+        let b = l - a;
+        b * b * p * p * (3.0 * a * l - (3.0 * a + b) * p) / (6.0 * EI * l.powi(3))
+    };
+    let sag = |x: f64| -> f64 {
+        if !with_interior {
+            return 0.0;
         }
         let (e, xi) = model.mesh.locate(x);
         let l = model.mesh.elements[e].length;
         let (a, b) = (xi * l, (1.0 - xi) * l);
-        let q = -RHO_A * GRAVITY;
-        (
-            a.powi(3) * b.powi(3) / (3.0 * EI * l.powi(3)),
-            q * a * a * b * b / (24.0 * EI),
-        )
+        -RHO_A * GRAVITY * a * a * b * b / (24.0 * EI)
     };
+    if with_interior {
+        // The two branches satisfy Maxwell's reciprocity G(x, a) = G(a, x), the coincident
+        // value is the textbook a³b³/(3 EI l³), and G(0.3, 0.7) in the first 1 m element is,
+        // by hand (x = 0.3, a = 0.7, b = 0.3): 0.09·0.09·(2.1 − 2.4·0.3)/(6 EI) = 0.011178/(6 EI).
+        let (x, y) = (0.3, 0.7);
+        assert!((green(x, y) - green(y, x)).abs() < 1e-12 * green(x, y));
+        assert!((green(x, x) - 0.3f64.powi(3) * 0.7f64.powi(3) / (3.0 * EI)).abs() < 1e-20);
+        assert!((green(x, y) - 0.011178 / (6.0 * EI)).abs() < 1e-12 * green(x, y));
+        assert_eq!(green(0.5, 1.5), 0.0);
+    }
+    // Each contact's reference: the rail at its start point in the standstill equilibrium,
+    // under both pre-loads (their interior terms included).
     let w0: Vec<f64> = starts
         .iter()
         .map(|&x| {
-            let (g, sag) = inside(x);
-            model.displacement_at(x, &u0) + sag + g * f0
+            let cross: f64 = starts.iter().map(|&y| green(x, y) * f0).sum();
+            model.displacement_at(x, &u0) + sag(x) + cross
         })
         .collect();
     let (pm, pk, pc) = (
@@ -1181,15 +1239,43 @@ fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
         c.pantograph.stiffnesses.clone(),
         c.pantograph.dampings.clone(),
     );
+    // The penalty laws f_k = max(0, F₀ + k_c (z₁_k − (w_k − w₀_k))), with the rail at contact
+    // k, w_k = N(x_k)·u + w_q(x_k) + Σ_l G(x_k, x_l) f_l, massless inside the element; with
+    // t_k = F₀ + k_c (z₁_k − N(x_k)·u − w_q(x_k) + w₀_k): f_k = max(0, t_k − k_c Σ_l G_kl f_l).
+    // Solved by trying the active sets (both, either, none) and keeping the one that
+    // satisfies both laws.
     let forces = |t: f64, y: &[f64]| -> [f64; 2] {
         let u = &y[..n];
-        std::array::from_fn(|k| {
+        let x: [f64; 2] = std::array::from_fn(|k| starts[k] + v * t);
+        let g = [
+            [green(x[0], x[0]), green(x[0], x[1])],
+            [green(x[1], x[0]), green(x[1], x[1])],
+        ];
+        let trial: [f64; 2] = std::array::from_fn(|k| {
             let z1 = y[2 * n + 6 * k];
-            let x = starts[k] + v * t;
-            let (g, sag) = inside(x);
-            let w = model.displacement_at(x, u) + sag;
-            ((f0 + kc * (z1 - (w - w0[k]))) / (1.0 + kc * g)).max(0.0)
-        })
+            f0 + kc * (z1 - (model.displacement_at(x[k], u) + sag(x[k]) - w0[k]))
+        });
+        let law = |f: [f64; 2]| {
+            (0..2).all(|k| {
+                let law = (trial[k] - kc * (g[k][0] * f[0] + g[k][1] * f[1])).max(0.0);
+                f[k] >= 0.0 && (f[k] - law).abs() <= 1e-9 * (1.0 + law)
+            })
+        };
+        let (a, b, d) = (1.0 + kc * g[0][0], kc * g[0][1], 1.0 + kc * g[1][1]);
+        let det = a * d - b * kc * g[1][0];
+        let candidates = [
+            [
+                (trial[0] * d - trial[1] * b) / det,
+                (trial[1] * a - trial[0] * kc * g[1][0]) / det,
+            ],
+            [trial[0] / a, 0.0],
+            [0.0, trial[1] / d],
+            [0.0, 0.0],
+        ];
+        *candidates
+            .iter()
+            .find(|&&f| law(f))
+            .expect("one active set satisfies both penalty laws")
     };
     let derivative = |t: f64, y: &[f64], dy: &mut [f64]| {
         let (u, du) = y[..2 * n].split_at(n);
@@ -1285,14 +1371,62 @@ fn two_pantographs_against_runge_kutta(interior_deflection: &str) {
         .iter()
         .map(|r| (r[0] - f0).abs().max((r[1] - f0).abs()))
         .fold(0.0, f64::max);
+    // Richardson: rocs's error is ≈ C Δt², so f(0.1 ms) + (f(0.1 ms) − f(0.2 ms))/3 removes it
+    // and leaves what the two models do differently (higher orders, the RK4 error).
+    let extrapolated = f_lead
+        .iter()
+        .zip(&f_trail)
+        .enumerate()
+        .map(|(i, (a, b))| {
+            let r = &reference[i];
+            let (a2, b2) = match (f_lead2.get(i / 2), f_trail2.get(i / 2)) {
+                (Some(a2), Some(b2)) if i % 2 == 0 => (*a2, *b2),
+                _ => return 0.0,
+            };
+            let ra = a + (a - a2) / 3.0 - r[0];
+            let rb = b + (b - b2) / 3.0 - r[1];
+            ra.abs().max(rb.abs())
+        })
+        .fold(0.0, f64::max);
+    // How much of the run the two contact points spend in one element, and the largest
+    // interior cross term k_c G(x_k, x_l) f_l of the penalty laws there [N].
+    let (mut shared, mut cross) = (0usize, 0.0_f64);
+    for (i, r) in reference.iter().enumerate() {
+        let x: [f64; 2] = std::array::from_fn(|k| starts[k] + v * (i as f64 * 1e-4));
+        if model.mesh.locate(x[0]).0 == model.mesh.locate(x[1]).0 {
+            shared += 1;
+        }
+        cross = cross
+            .max(kc * green(x[0], x[1]) * r[1])
+            .max(kc * green(x[1], x[0]) * r[0]);
+    }
     eprintln!(
-        "two pantographs, 100 km/h, {interior_deflection}: largest force difference to RK4 \
-         {fine:.2e} N at Δt = 0.1 ms, {coarse:.2e} N at 0.2 ms (ratio {:.2}); largest deviation \
-         from F₀ {swing:.1} N",
-        coarse / fine
+        "two pantographs {distance} m apart, 100 km/h, {interior_deflection}: largest force \
+         difference to RK4 {fine:.3e} N at Δt = 0.1 ms, {coarse:.3e} N at 0.2 ms (ratio {:.3}), \
+         Richardson-extrapolated {extrapolated:.2e} N; largest deviation from F₀ {swing:.1} N; \
+         both contacts in one element at {:.1} % of the samples, largest interior cross term \
+         k_c G f {cross:.3e} N",
+        coarse / fine,
+        100.0 * shared as f64 / reference.len() as f64
     );
     assert!(swing > 5.0, "the forces do vary ({swing} N)");
-    assert!(fine < 0.05, "{fine} N");
+    if distance < 1.0 {
+        // The close runs do exercise one element holding both contacts, and its cross term.
+        assert!(
+            4 * shared > reference.len(),
+            "{shared} samples in one element"
+        );
+        assert!(!with_interior || cross > 0.01, "cross term {cross} N");
+    }
+    // Tolerances from the measured 0.0125 N (16 m) and 0.0283 N (0.4 m: two contacts on
+    // one element double the step's error, still exactly of second order), and the
+    // extrapolated 2.7e-5 and 6.5e-5 N.
+    let tolerance = if distance < 1.0 { 0.04 } else { 0.02 };
+    assert!(fine < tolerance, "{fine} N");
+    assert!(
+        extrapolated < 2e-4,
+        "Richardson-extrapolated: {extrapolated} N"
+    );
     assert!(
         (3.0..5.0).contains(&(coarse / fine)),
         "order: {coarse} / {fine}"
