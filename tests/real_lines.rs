@@ -393,8 +393,10 @@ fn raising_every_support_by_the_same_offset_lifts_the_rail_rigidly() {
 
 #[test]
 fn with_random_height_offsets_the_force_at_walking_pace_is_the_static_one() {
-    // σ = 2 mm seeded draw; at 1 km/h the dynamic contact force equals the static solve with
-    // those offsets (tolerance 0.5 %, as for the plain line), and the draw is reproducible.
+    // σ = 2 mm seeded draw; at 1 km/h the dynamic contact force equals the quasi-static force
+    // written in the test from the contact law (`util::quasi_static_force`; the offsets enter
+    // through the constant loads `k d` of the supports, so through the sag w_g), tolerance
+    // 0.5 % as for the plain line (measured 0.33 %), and the draw is reproducible.
     let sets = [
         "line.n_spans=3",
         "evaluation.first_span=2",
@@ -408,6 +410,7 @@ fn with_random_height_offsets_the_force_at_walking_pace_is_the_static_one() {
     assert_eq!(case(&sets).installation, c.installation);
     let d = &c.installation.height_offsets;
     assert!(d.iter().all(|&v| v != 0.0) && d.iter().any(|&v| (v - d[0]).abs() > 1e-4));
+    let reference = util::quasi_static_force(&c);
     let interaction = Interaction::new(&c).unwrap();
     let h = interaction
         .run(
@@ -417,25 +420,31 @@ fn with_random_height_offsets_the_force_at_walking_pace_is_the_static_one() {
             f64::INFINITY,
         )
         .unwrap();
-    let mut worst: f64 = 0.0;
+    let (mut worst, mut statics_worst): (f64, f64) = (0.0, 0.0);
+    let mut checked = 0;
     for i in (0..h.time.len()).step_by(250) {
-        let expected = interaction.static_contact_force(h.position[i]).unwrap();
+        let x = h.position[i];
+        let expected = reference(x);
         worst = worst.max(relative(h.contact_force[i], expected));
+        // rocs's own static path, Interaction::static_contact_force, gives the same force.
+        let rocs_static = interaction.static_contact_force(x).unwrap();
+        statics_worst = statics_worst.max(relative(rocs_static, expected));
+        checked += 1;
     }
     eprintln!(
-        "height offsets at 1 km/h: largest deviation from statics {:.3} %",
+        "height offsets at 1 km/h: largest deviation from the static force written in the test \
+         {:.3} % over {checked} points; Interaction::static_contact_force against it \
+         {statics_worst:.1e}",
         100.0 * worst
     );
-    assert!(worst < 5e-3, "{worst}");
+    assert!(checked > 60 && worst < 5e-3, "{worst}");
+    assert!(statics_worst < 1e-12, "{statics_worst}");
     // The offsets do change the static force (the check is not trivial).
-    let plain = Interaction::new(&case(&sets[..5])).unwrap();
+    let plain = util::quasi_static_force(&case(&sets[..5]));
     let change = (0..24)
-        .map(|x| {
-            (interaction.static_contact_force(x as f64).unwrap()
-                - plain.static_contact_force(x as f64).unwrap())
-            .abs()
-        })
+        .map(|x| (reference(x as f64) - plain(x as f64)).abs())
         .fold(0.0, f64::max);
+    eprintln!("height offsets: largest change of the static force {change:.2} N");
     assert!(change > 1.0, "{change}");
 }
 

@@ -12,6 +12,8 @@ use rocs::solver::newmark::{NewmarkSettings, NewmarkSystem};
 use rocs::solver::{statics, SolveError};
 use std::f64::consts::PI;
 
+mod util;
+
 const NO_DAMPING: RayleighDamping = RayleighDamping {
     alpha: 0.0,
     beta: 0.0,
@@ -270,8 +272,11 @@ fn short_case(sets: &[&str]) -> Case {
 #[test]
 fn at_walking_pace_the_contact_force_is_the_static_one() {
     // At 1 km/h inertia is negligible: the contact force at each position equals the static
-    // equilibrium of rail + pantograph + contact with the pantograph standing there.
-    // Tolerance 0.5 %.
+    // equilibrium of rail + pantograph + contact with the pantograph standing there, written
+    // in the test from the contact law (`util::quasi_static_force`: the chain's series
+    // compliance Σ 1/k_i, the rail's static compliance and gravity sag at the point, the
+    // standstill reference at x = 0). Tolerance 0.5 % (measured 0.32 %: what is left of the
+    // start from rest and of the slow motion's inertia).
     let case = short_case(&[
         "line.n_spans=3",
         "evaluation.first_span=2",
@@ -279,32 +284,40 @@ fn at_walking_pace_the_contact_force_is_the_static_one() {
         "simulation.speeds_kmh=[1.0]",
         "simulation.time_step=0.005",
     ]);
+    let reference = util::quasi_static_force(&case);
     let interaction = Interaction::new(&case).unwrap();
     let settings = simulation::newmark_settings(&case, 1.0).unwrap();
     let h = interaction
         .run(1.0 / 3.6, settings, case.evaluation_window(), f64::INFINITY)
         .unwrap();
     let mut checked = 0;
-    let mut worst: f64 = 0.0;
+    let (mut worst, mut statics_worst): (f64, f64) = (0.0, 0.0);
     for i in (0..h.time.len()).step_by(250) {
-        let expected = interaction.static_contact_force(h.position[i]).unwrap();
+        let x = h.position[i];
+        let expected = reference(x);
         worst = worst.max(relative(h.contact_force[i], expected));
         assert!(
             relative(h.contact_force[i], expected) < 5e-3,
-            "x = {}: dynamic {} vs static {expected}",
-            h.position[i],
+            "x = {x}: dynamic {} vs static {expected}",
             h.contact_force[i]
         );
+        // rocs's own static path, Interaction::static_contact_force, gives the same force.
+        let rocs_static = interaction.static_contact_force(x).unwrap();
+        statics_worst = statics_worst.max(relative(rocs_static, expected));
         checked += 1;
     }
     assert!(checked > 60);
     eprintln!(
-        "1 km/h: largest deviation from the static contact force {:.3} % over {checked} points",
+        "1 km/h: largest deviation from the static contact force written in the test {:.3} % \
+         over {checked} points; Interaction::static_contact_force against it {statics_worst:.1e}",
         100.0 * worst
     );
+    assert!(statics_worst < 1e-12, "{statics_worst}");
     // And the static solution itself varies along the line (the check is not trivial).
-    let at_support = interaction.static_contact_force(8.0).unwrap();
-    let at_mid = interaction.static_contact_force(12.0).unwrap();
+    let (at_support, at_mid) = (reference(8.0), reference(12.0));
+    eprintln!(
+        "static force at the support 8 m: {at_support:.3} N, at mid-span 12 m: {at_mid:.3} N"
+    );
     assert!((at_mid - at_support).abs() > 1.0, "{at_support} {at_mid}");
 }
 
