@@ -922,6 +922,22 @@ fn a_measured_profile_that_aliases_into_the_band_is_refused() {
     };
     assert!(build("120", "2.5e-4").is_ok());
     assert!(build("40", "\"auto\"").is_ok());
+    assert!(build("120", "\"auto\"").is_err());
+    // Profiles are kept parsed between builds (a study builds every job's case): a file
+    // rewritten at once, with the same size, is read anew, not served from the last parse.
+    let text = std::fs::read_to_string(dir.join("rippled.csv")).unwrap();
+    let smooth: String = text
+        .lines()
+        .map(|line| match line.split_once(',') {
+            Some((x, h)) if h.starts_with(|c: char| c.is_ascii_digit() || c == '-') => {
+                format!("{x},{}\n", "0".repeat(h.len()))
+            }
+            _ => format!("{line}\n"),
+        })
+        .collect();
+    assert_eq!(smooth.len(), text.len());
+    std::fs::write(dir.join("rippled.csv"), &smooth).unwrap();
+    assert!(build("120", "\"auto\"").is_ok());
     let mut worn =
         CaseTree::from_file(std::path::Path::new("examples/cases/worn_wire.toml")).unwrap();
     worn.set_assignment("simulation.speeds_kmh=[40, 60, 90, 120, 150, 200, 250]")

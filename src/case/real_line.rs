@@ -12,6 +12,8 @@ use super::{
     Irregularity, Line, LineEnds, Pantograph, PointMass, Rail, RailSegment,
 };
 use rand::{Rng, SeedableRng};
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
 
 /// Most point masses (and elements) a line may carry.
 const MAX_FEATURES: usize = 200_000;
@@ -321,7 +323,7 @@ pub(super) fn installation(s: &SupportsFile, line: &Line) -> Result<Installation
 
 pub(super) fn irregularity(
     f: &IrregularityFile,
-    base_dir: Option<&std::path::Path>,
+    base_dir: Option<&Path>,
     length: f64,
 ) -> Result<Irregularity, CaseError> {
     let amplitude = |field: &str, v: f64| {
@@ -386,24 +388,84 @@ pub(super) fn irregularity(
     })
 }
 
-fn read_profile(
-    name: &str,
-    base_dir: Option<&std::path::Path>,
-    length: f64,
-) -> Result<(Vec<f64>, Vec<f64>), CaseError> {
+/// A measured profile: positions \[m\] (increasing) and heights \[m\].
+type Profile = (Vec<f64>, Vec<f64>);
+
+fn read_profile(name: &str, base_dir: Option<&Path>, length: f64) -> Result<Profile, CaseError> {
     const FIELD: &str = "irregularity.profile";
     let path = match base_dir {
         Some(dir) => dir.join(name),
-        None => std::path::PathBuf::from(name),
+        None => PathBuf::from(name),
     };
     let bad = |what: String| CaseError::range(FIELD, format!("{name:?}"), &what);
     let bytes = std::fs::File::open(&path)
         .and_then(|file| crate::fsio::read_capped(file, crate::fsio::MAX_MEASURED_FILE_BYTES))
         .map_err(|e| bad(format!("cannot read {}: {e}", path.display())))?;
+    // A study builds the case of each of its jobs (and again to run it), re-reading the same
+    // file; a survey of a few 10 000 points takes milliseconds to parse, about what the time
+    // loop spends in a tenth of a second. The profiles parsed last are kept by the 64-bit hash
+    // of their bytes (not the file's metadata, which need not change when the file does).
+    static PROFILES: Memo<(u64, Profile)> = Memo::new();
+    let key = hash_of(|h| bytes.hash(h));
+    let (xs, hs) = match PROFILES.find(|(k, _)| *k == key, |e| e.1.clone()) {
+        Some(profile) => profile,
+        None => {
+            let profile = parse_profile(&bytes, &bad)?;
+            PROFILES.insert((key, profile.clone()));
+            profile
+        }
+    };
+    if xs.len() < 2 || xs[0] > 0.0 || xs[xs.len() - 1] < length {
+        return Err(bad(format!(
+            "must cover the whole line [0, {length}] m with at least 2 points (covers [{}, {}] m)",
+            xs.first().copied().unwrap_or(f64::NAN),
+            xs.last().copied().unwrap_or(f64::NAN)
+        )));
+    }
+    Ok((xs, hs))
+}
+
+/// The 64-bit hash (SipHash, fixed keys) of what `feed` writes.
+fn hash_of(feed: impl FnOnce(&mut std::collections::hash_map::DefaultHasher)) -> u64 {
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    feed(&mut hasher);
+    hasher.finish()
+}
+
+/// A small most-recent-last memo shared by the threads of a study (a `Vec` under a mutex:
+/// a handful of entries, looked up once per case build; no crate needed for that).
+struct Memo<T> {
+    entries: std::sync::Mutex<Vec<T>>,
+}
+
+impl<T> Memo<T> {
+    const ENTRIES: usize = 16;
+
+    const fn new() -> Self {
+        Memo {
+            entries: std::sync::Mutex::new(Vec::new()),
+        }
+    }
+
+    fn find<R>(&self, matches: impl Fn(&T) -> bool, read: impl Fn(&T) -> R) -> Option<R> {
+        let entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        entries.iter().find(|e| matches(e)).map(read)
+    }
+
+    fn insert(&self, entry: T) {
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        if entries.len() == Self::ENTRIES {
+            entries.remove(0);
+        }
+        entries.push(entry);
+    }
+}
+
+fn parse_profile(bytes: &[u8], bad: &dyn Fn(String) -> CaseError) -> Result<Profile, CaseError> {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_reader(&bytes[..]);
+        .from_reader(bytes);
     let (mut xs, mut hs) = (Vec::new(), Vec::new());
     for (row, record) in reader.records().enumerate() {
         let line_no = row + 2;
@@ -440,13 +502,6 @@ fn read_profile(
         xs.push(x);
         hs.push(h);
     }
-    if xs.len() < 2 || xs[0] > 0.0 || xs[xs.len() - 1] < length {
-        return Err(bad(format!(
-            "must cover the whole line [0, {length}] m with at least 2 points (covers [{}, {}] m)",
-            xs.first().copied().unwrap_or(f64::NAN),
-            xs.last().copied().unwrap_or(f64::NAN)
-        )));
-    }
     Ok((xs, hs))
 }
 
@@ -474,6 +529,37 @@ pub(super) struct ProfileAliasing {
 /// interpolation. Written here because it needs only one real FFT per speed; the signal
 /// layer's Welch estimator averages segments and would blur a band this narrow.
 pub(super) fn profile_aliasing(
+    xs: &[f64],
+    hs: &[f64],
+    length: f64,
+    step_m: f64,
+    band_per_m: f64,
+) -> ProfileAliasing {
+    // A study's jobs share the profile and mostly the length and the step, and each job's
+    // case is built (checking every speed) before the study and again to run it: the memo
+    // makes that one estimate per speed and length. The estimate is a function of the key
+    // (a 64-bit hash of the profile's values and the three numbers' bits), so a hit is
+    // exactly what a computation would give.
+    static ESTIMATES: Memo<([u64; 4], ProfileAliasing)> = Memo::new();
+    let profile = hash_of(|h| {
+        xs.len().hash(h);
+        xs.iter().chain(hs).for_each(|v| v.to_bits().hash(h));
+    });
+    let key = [
+        profile,
+        length.to_bits(),
+        step_m.to_bits(),
+        band_per_m.to_bits(),
+    ];
+    if let Some(hit) = ESTIMATES.find(|(k, _)| *k == key, |e| e.1) {
+        return hit;
+    }
+    let estimate = estimate_aliasing(xs, hs, length, step_m, band_per_m);
+    ESTIMATES.insert((key, estimate));
+    estimate
+}
+
+fn estimate_aliasing(
     xs: &[f64],
     hs: &[f64],
     length: f64,
@@ -709,6 +795,14 @@ mod tests {
             r.aliased_m
         );
         assert!(r.band_m < 0.01 * a, "{}", r.band_m);
+
+        // The memo gives what a computation gives.
+        let again = profile_aliasing(&xs, &hs, length, step, band);
+        let direct = estimate_aliasing(&xs, &hs, length, step, band);
+        for (a, b) in [(again, r), (direct, r)] {
+            assert_eq!(a.aliased_m.to_bits(), b.aliased_m.to_bits());
+            assert_eq!(a.band_m.to_bits(), b.band_m.to_bits());
+        }
 
         let (xs, hs) = sine(5e-4, 8.0, 0.01, length);
         let r = profile_aliasing(&xs, &hs, length, step, band);
