@@ -402,3 +402,48 @@ fn optimize_rejects_a_zero_or_too_small_budget_and_unknown_variables() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pantograph.mass"));
 }
+
+/// A study on a case whose measured profile is named relative to the case file, run from
+/// another folder: the study's specification carries the case as text, so the profile's path
+/// is written absolute (it was read relative to the working folder: "cannot read").
+#[test]
+fn a_study_finds_the_profile_of_a_case_file_in_another_folder() {
+    let dir = scratch("study_profile_elsewhere");
+    std::fs::create_dir_all(dir.join("line")).unwrap();
+    std::fs::write(
+        dir.join("line/profile.csv"),
+        "x_m,height_m\n0,0\n100,1e-4\n300,0\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("line/case.toml"),
+        "[irregularity]\nprofile = \"profile.csv\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("space.toml"),
+        "[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n\
+         [[parameter]]\npath = \"pantograph.masses[1]\"\nname = \"m2\"\nrange_pct = 20\n",
+    )
+    .unwrap();
+    let mut args = vec![
+        "sensitivity",
+        "-n",
+        "8",
+        "--space",
+        "space.toml",
+        "--case",
+        "line/case.toml",
+        "--out",
+        "res",
+    ];
+    args.extend(SHORT);
+    ok(rocs(&args, &dir));
+    // The effective case names the file by its absolute path.
+    let shown = ok(rocs(&["case", "--case", "line/case.toml"], &dir));
+    let expected = std::path::absolute(dir.join("line/profile.csv")).unwrap();
+    assert!(
+        shown.contains(&format!("profile = {:?}", expected.to_str().unwrap())),
+        "{shown}"
+    );
+}

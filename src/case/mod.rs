@@ -1041,12 +1041,41 @@ impl CaseTree {
 
     /// The tree as TOML text (the effective case, to echo in outputs).
     pub fn to_toml_string(&self) -> String {
-        toml::to_string(&self.table).expect("a TOML table serialises")
+        toml::to_string(&*self.written_table()).expect("a TOML table serialises")
     }
 
     /// The tree as JSON (for `summary.json`).
     pub fn to_json(&self) -> serde_json::Value {
-        serde_json::to_value(&self.table).expect("a TOML table converts to JSON")
+        serde_json::to_value(&*self.written_table()).expect("a TOML table converts to JSON")
+    }
+
+    /// The table as written out: a relative `irregularity.profile` made absolute from the case
+    /// file's folder, so that the text names the same file wherever it is read again. A
+    /// study's specification is this text, read back without the case file's folder; before
+    /// session 15 a study on a case with a profile failed unless run from that folder.
+    fn written_table(&self) -> std::borrow::Cow<'_, Table> {
+        use std::borrow::Cow;
+        let relative = match self
+            .table
+            .get("irregularity")
+            .and_then(|t| t.get("profile"))
+        {
+            Some(Value::String(p)) if !p.is_empty() && std::path::Path::new(p).is_relative() => p,
+            _ => return Cow::Borrowed(&self.table),
+        };
+        let resolved = self
+            .base_dir
+            .as_ref()
+            .and_then(|dir| std::path::absolute(dir.join(relative)).ok())
+            .and_then(|path| path.to_str().map(str::to_string));
+        let Some(resolved) = resolved else {
+            return Cow::Borrowed(&self.table);
+        };
+        let mut table = self.table.clone();
+        if let Some(Value::Table(irregularity)) = table.get_mut("irregularity") {
+            irregularity.insert("profile".into(), Value::String(resolved));
+        }
+        Cow::Owned(table)
     }
 
     /// Validates the tree into a [`Case`].
