@@ -599,26 +599,7 @@ fn refused(name: &str, args: &[&str], files: &[(&str, &str)], needles: &[&str]) 
     for (f, text) in files {
         std::fs::write(dir.join(f), text).unwrap();
     }
-    let before = std::fs::read_dir(&dir).unwrap().count();
-    let o = rocs(args, &dir);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{name}: {stderr}");
-    for needle in needles {
-        assert!(
-            stderr.contains(needle),
-            "{name}: `{needle}` not in {stderr}"
-        );
-    }
-    assert!(
-        o.stdout.is_empty(),
-        "{name}: work done: {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
-    assert_eq!(
-        std::fs::read_dir(&dir).unwrap().count(),
-        before,
-        "{name}: wrote outputs"
-    );
+    util::refused_in(&dir, args, needles);
 }
 
 /// A measured record whose header names the column to read twice is refused, naming it

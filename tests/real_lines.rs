@@ -888,7 +888,8 @@ fn a_measured_profile_that_aliases_into_the_band_is_refused() {
         "[irregularity]\nprofile = \"rippled.csv\"\n",
     )
     .unwrap();
-    let out = rocs(
+    util::refused_in(
+        &dir,
         &[
             "simulate",
             "--case",
@@ -898,19 +899,13 @@ fn a_measured_profile_that_aliases_into_the_band_is_refused() {
             "--out",
             "res",
         ],
-        &dir,
+        &[
+            "`irregularity.profile` = a profile with",
+            "at 120 km/h",
+            "aliases into the band as",
+            "a time step of 0.00025 s resolves it",
+        ],
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    for needle in [
-        "`irregularity.profile` = a profile with",
-        "at 120 km/h",
-        "aliases into the band as",
-        "a time step of 0.00025 s resolves it",
-    ] {
-        assert!(stderr.contains(needle), "`{needle}` not in {stderr}");
-    }
-    assert!(!dir.join("res").exists(), "outputs written");
 
     let build = |speed: &str, step: &str| {
         let mut t = CaseTree::from_file(&dir.join("case.toml")).unwrap();

@@ -252,7 +252,8 @@ fn bad_study_input_is_rejected_with_a_clear_message() {
 [[parameter]]\npath = \"evaluation.to_m\"\nlower = 50.0\nupper = 160.0\n",
     )
     .unwrap();
-    let out = rocs(
+    util::refused_in(
+        &dir,
         &[
             "sensitivity",
             "--set",
@@ -268,15 +269,8 @@ fn bad_study_input_is_rejected_with_a_clear_message() {
             "--out",
             "res",
         ],
-        &dir,
+        &["`sample` = ", "evaluation.to_m = "],
     );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("`sample` = ") && stderr.contains("evaluation.to_m = "),
-        "{stderr}"
-    );
-    assert!(!dir.join("res").exists());
     let out = rocs(&["sensitivity", "--space", "nope", "--out", "res"], &dir);
     assert!(String::from_utf8_lossy(&out.stderr).contains("paper13, paper5"));
     let out = rocs(&["sensitivity", "--output", "rms", "--out", "res"], &dir);

@@ -51,6 +51,33 @@ pub fn rocs_with_path(args: &[&str], dir: &Path, path: &Path) -> Output {
         .expect("rocs runs")
 }
 
+/// Runs `rocs args` in `dir` and checks that it is refused as bad input: exit status 2, every
+/// needle in its message, nothing printed on stdout (no work done) and nothing written in
+/// `dir`. Returns the message.
+pub fn refused_in(dir: &Path, args: &[&str], needles: &[&str]) -> String {
+    let before = std::fs::read_dir(dir).unwrap().count();
+    let o = rocs(args, dir);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+    for needle in needles {
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: `{needle}` not in {stderr}"
+        );
+    }
+    assert!(
+        o.stdout.is_empty(),
+        "{args:?}: work done: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_eq!(
+        std::fs::read_dir(dir).unwrap().count(),
+        before,
+        "{args:?}: wrote outputs"
+    );
+    stderr
+}
+
 /// The standard output of a run that must succeed (its stderr in the failure message).
 pub fn ok(out: Output) -> String {
     assert!(
