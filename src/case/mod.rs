@@ -1065,8 +1065,8 @@ impl CaseTree {
         };
         let resolved = self
             .base_dir
-            .as_ref()
-            .and_then(|dir| std::path::absolute(dir.join(relative)).ok())
+            .as_deref()
+            .and_then(|dir| std::path::absolute(real_line::profile_path(relative, Some(dir))).ok())
             .and_then(|path| path.to_str().map(str::to_string));
         let Some(resolved) = resolved else {
             return Cow::Borrowed(&self.table);

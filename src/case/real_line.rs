@@ -391,12 +391,18 @@ pub(super) fn irregularity(
 /// A measured profile: positions \[m\] (increasing) and heights \[m\].
 type Profile = (Vec<f64>, Vec<f64>);
 
-fn read_profile(name: &str, base_dir: Option<&Path>, length: f64) -> Result<Profile, CaseError> {
-    const FIELD: &str = "irregularity.profile";
-    let path = match base_dir {
+/// The file a profile `name` names: relative to the case file's folder `base_dir` when
+/// there is one (docs/model.md), else to the working folder.
+pub(super) fn profile_path(name: &str, base_dir: Option<&Path>) -> PathBuf {
+    match base_dir {
         Some(dir) => dir.join(name),
         None => PathBuf::from(name),
-    };
+    }
+}
+
+fn read_profile(name: &str, base_dir: Option<&Path>, length: f64) -> Result<Profile, CaseError> {
+    const FIELD: &str = "irregularity.profile";
+    let path = profile_path(name, base_dir);
     let bad = |what: String| CaseError::range(FIELD, format!("{name:?}"), &what);
     let bytes = std::fs::File::open(&path)
         .and_then(|file| crate::fsio::read_capped(file, crate::fsio::MAX_MEASURED_FILE_BYTES))
