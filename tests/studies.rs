@@ -441,3 +441,58 @@ fn a_study_finds_the_profile_of_a_case_file_in_another_folder() {
         "{shown}"
     );
 }
+
+/// A study interrupted (here: finished) on a measured profile, the profile edited, then
+/// resumed: the journal's runs were on the old profile, so the resume is refused and names
+/// the file (before session 16 the fingerprint covered the profile's path only, and the
+/// resume mixed runs on two profiles). Rewriting the same bytes changes nothing.
+#[test]
+fn a_resume_after_the_profile_changed_is_refused() {
+    let dir = scratch("study_profile_changed");
+    let profile = "x_m,height_m\n0,0\n100,1e-4\n300,0\n";
+    std::fs::write(dir.join("profile.csv"), profile).unwrap();
+    std::fs::write(
+        dir.join("case.toml"),
+        "[irregularity]\nprofile = \"profile.csv\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("space.toml"),
+        "[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n",
+    )
+    .unwrap();
+    let mut args = vec![
+        "sweep",
+        "--steps",
+        "2",
+        "--space",
+        "space.toml",
+        "--case",
+        "case.toml",
+        "--out",
+        "res",
+    ];
+    args.extend(SHORT);
+    ok(rocs(&args, &dir));
+    let journal = std::fs::read(dir.join("res/journal.jsonl")).unwrap();
+    args.push("--resume");
+    // The same bytes written again: the same study, the resume goes on.
+    std::fs::write(dir.join("profile.csv"), profile).unwrap();
+    ok(rocs(&args, &dir));
+    std::fs::write(
+        dir.join("profile.csv"),
+        "x_m,height_m\n0,0\n100,2e-4\n300,0\n",
+    )
+    .unwrap();
+    let out = rocs(&args, &dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("irregularity.profile") && err.contains("profile.csv"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(dir.join("res/journal.jsonl")).unwrap(),
+        journal
+    );
+}

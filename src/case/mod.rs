@@ -1039,6 +1039,19 @@ impl CaseTree {
         }
     }
 
+    /// The files the case reads, each with the field that names it, resolved as the case
+    /// resolves them (today only `irregularity.profile`). A study's fingerprint covers their
+    /// content, so that a resume after the file changed is refused instead of mixing results.
+    pub fn input_files(&self) -> Vec<(&'static str, std::path::PathBuf)> {
+        match self.get("irregularity.profile") {
+            Some(Value::String(p)) if !p.is_empty() => vec![(
+                "irregularity.profile",
+                real_line::profile_path(p, self.base_dir.as_deref()),
+            )],
+            _ => Vec::new(),
+        }
+    }
+
     /// The tree as TOML text (the effective case, to echo in outputs).
     pub fn to_toml_string(&self) -> String {
         toml::to_string(&*self.written_table()).expect("a TOML table serialises")

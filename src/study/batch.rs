@@ -126,10 +126,62 @@ pub struct JobRecord {
 /// FNV-1a 64 of the canonical JSON of a specification.
 pub fn fingerprint(spec: &serde_json::Value) -> String {
     let text = serde_json::to_string(spec).expect("JSON serialises");
-    let hash = text.bytes().fold(0xcbf29ce484222325u64, |h, b| {
+    format!("{:016x}", fnv1a64(text.as_bytes()))
+}
+
+/// What differs between two studies' specifications, in words: the top-level settings, and
+/// for the files the case reads, which file's content changed.
+fn spec_differences(old: &serde_json::Value, new: &serde_json::Value) -> String {
+    let empty = serde_json::Map::new();
+    let (old, new) = (
+        old.as_object().unwrap_or(&empty),
+        new.as_object().unwrap_or(&empty),
+    );
+    let mut keys: Vec<&String> = old.keys().chain(new.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    let mut parts = Vec::new();
+    for key in keys.into_iter().filter(|k| old.get(*k) != new.get(*k)) {
+        if key != super::plan::INPUT_FILES_KEY {
+            parts.push(format!("`{key}`"));
+            continue;
+        }
+        let files = |m: &serde_json::Map<String, serde_json::Value>| {
+            m.get(key)
+                .and_then(|v| v.as_object())
+                .cloned()
+                .unwrap_or_default()
+        };
+        let (was, now) = (files(old), files(new));
+        let mut fields: Vec<&String> = was.keys().chain(now.keys()).collect();
+        fields.sort();
+        fields.dedup();
+        for field in fields.into_iter().filter(|f| was.get(*f) != now.get(*f)) {
+            let path = now
+                .get(field)
+                .or(was.get(field))
+                .and_then(|e| e["path"].as_str());
+            parts.push(format!(
+                "the content of the file `{field}` names ({})",
+                path.unwrap_or("no file")
+            ));
+        }
+    }
+    if parts.is_empty() {
+        // Same specification: the job count or the slice differs.
+        "a different slice or job count".into()
+    } else {
+        format!("they differ in {}", parts.join(", "))
+    }
+}
+
+/// FNV-1a 64 of `bytes`. Written here because a journal's hashes must be the same in every
+/// process and every rocs build (std's `DefaultHasher` promises neither), and FNV is four
+/// lines; it guards against accidents, not against an adversary.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x100000001b3)
-    });
-    format!("{hash:016x}")
+    })
 }
 
 /// The journal file of a study (or of one shard of it) in `dir`.
@@ -574,14 +626,15 @@ where
             return Err(journal_error(
                 &path,
                 format!(
-                    "belongs to another study (fingerprint {}, {} jobs, {}; this one {}, {} jobs, {}); \
-                     it was left untouched — use another --out",
+                    "belongs to another study (fingerprint {}, {} jobs, {}; this one {}, {} jobs, {}): \
+                     {}; it was left untouched — use another --out",
                     old.header.fingerprint,
                     old.header.jobs,
                     Shard::describe(old.header.shard),
                     header.fingerprint,
                     header.jobs,
-                    Shard::describe(header.shard)
+                    Shard::describe(header.shard),
+                    spec_differences(&old.header.spec, &header.spec)
                 ),
             ));
         }
@@ -725,13 +778,14 @@ pub fn join(inputs: &[PathBuf]) -> Result<Joined, StudyError> {
     for (f, j) in files.iter().zip(&journals) {
         if j.header.fingerprint != first.fingerprint || j.header.jobs != first.jobs {
             return Err(StudyError::Merge(format!(
-                "{} is from another study (fingerprint {}, {} jobs) than {} ({}, {} jobs): different case, space or sample",
+                "{} is from another study (fingerprint {}, {} jobs) than {} ({}, {} jobs): {}",
                 f.display(),
                 j.header.fingerprint,
                 j.header.jobs,
                 files[0].display(),
                 first.fingerprint,
-                first.jobs
+                first.jobs,
+                spec_differences(&j.header.spec, &first.spec)
             )));
         }
     }

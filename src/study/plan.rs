@@ -68,6 +68,31 @@ fn default_conf_level() -> f64 {
     0.95
 }
 
+/// The key of [`Study::spec_json`] that holds the content hashes of the case's files.
+pub const INPUT_FILES_KEY: &str = "input_files";
+
+/// Field → `{"path", "fnv1a64"}` for each file `tree` reads. A file that cannot be read gets
+/// the error instead of a hash (the case's own check reports it when the case is built), so
+/// that the fingerprint changes when it becomes readable.
+fn input_file_hashes(tree: &CaseTree) -> serde_json::Map<String, serde_json::Value> {
+    tree.input_files()
+        .into_iter()
+        .map(|(field, path)| {
+            let content = std::fs::File::open(&path)
+                .and_then(|f| crate::fsio::read_capped(f, crate::fsio::MAX_MEASURED_FILE_BYTES))
+                .map_or_else(
+                    |e| serde_json::json!({ "unreadable": e.to_string() }),
+                    |bytes| serde_json::json!(format!("{:016x}", super::batch::fnv1a64(&bytes))),
+                );
+            let entry = serde_json::json!({
+                "path": path.display().to_string(),
+                "fnv1a64": content,
+            });
+            (field.to_string(), entry)
+        })
+        .collect()
+}
+
 /// Any study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "study", rename_all = "snake_case")]
@@ -84,6 +109,8 @@ pub struct Study {
     /// The specification.
     pub spec: StudySpec,
     tree: CaseTree,
+    /// The content hash of each file the case reads, by its field ([`Study::spec_json`]).
+    input_files: serde_json::Map<String, serde_json::Value>,
     /// Unit-cube points of the samples (sweep: the sweep points mapped back to quantiles).
     samples: Vec<Vec<f64>>,
     design: Option<Design>,
@@ -198,9 +225,11 @@ effect (give a larger N or a scramble seed)",
                 (design.points.clone(), Some(design))
             }
         };
+        let input_files = input_file_hashes(&tree);
         Ok(Study {
             spec,
             tree,
+            input_files,
             samples,
             design,
         })
@@ -209,12 +238,23 @@ effect (give a larger N or a scramble seed)",
     /// The spec as the journal header holds it, and as its fingerprint covers it: only what
     /// changes the simulations. The analysis-only settings of a Sobol study (quantities,
     /// bootstrap resamples, confidence level, bootstrap seed) are left out, so that they may
-    /// change on resume; [`crate::study::sobol_study`] keeps them beside the journal.
+    /// change on resume; [`crate::study::sobol_study`] keeps them beside the journal. The
+    /// content of the files the case reads is put in (`input_files`: field → path and
+    /// FNV-1a 64 of the bytes): the case text names a measured profile by its path only, and
+    /// a resume after the file was edited mixed runs on two profiles (before session 16).
     pub fn spec_json(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(&self.spec).expect("spec serialises");
-        if let (StudySpec::Sensitivity(_), Some(map)) = (&self.spec, v.as_object_mut()) {
-            for key in ANALYSIS_KEYS {
-                map.remove(key);
+        if let Some(map) = v.as_object_mut() {
+            if let StudySpec::Sensitivity(_) = &self.spec {
+                for key in ANALYSIS_KEYS {
+                    map.remove(key);
+                }
+            }
+            if !self.input_files.is_empty() {
+                map.insert(
+                    INPUT_FILES_KEY.into(),
+                    serde_json::Value::Object(self.input_files.clone()),
+                );
             }
         }
         v
@@ -304,6 +344,11 @@ effect (give a larger N or a scramble seed)",
             .into_iter()
             .map(|c| {
                 c.map_err(|(sample, error)| {
+                    // The case itself (every parameter at its nominal value) failing is not
+                    // a matter of ranges: say so rather than advise narrowing them.
+                    if let Err(e) = self.tree.build() {
+                        return StudyError::Case(e);
+                    }
                     let values: Vec<String> = names
                         .iter()
                         .zip(self.values(sample))
@@ -488,4 +533,78 @@ pub fn sensitivity_results(
         }
     }
     Ok(analysis)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::batch;
+
+    /// A two-point sweep of the first pantograph mass on `case_toml`.
+    fn sweep(case_toml: &str) -> Study {
+        let mut tree = CaseTree::reference();
+        tree.merge_toml(case_toml, "test").unwrap();
+        let space = Space::from_toml(
+            "[[parameter]]\npath = \"pantograph.masses[0]\"\nrange_pct = 20\n",
+            "test",
+            &tree,
+        )
+        .unwrap();
+        Study::new(StudySpec::Sweep(SweepSpec {
+            case_toml: case_toml.into(),
+            space,
+            steps: 2,
+            speeds_kmh: vec![120.0],
+        }))
+        .unwrap()
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("rocs-plan-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn the_fingerprint_covers_the_content_of_the_profile_not_only_its_path() {
+        let path = scratch("fingerprint").join("profile.csv");
+        let case = format!("[irregularity]\nprofile = {:?}\n", path.to_str().unwrap());
+        std::fs::write(&path, "x_m,height_m\n0,0\n100,1e-4\n900,0\n").unwrap();
+        let before = batch::fingerprint(&sweep(&case).spec_json());
+        assert_eq!(batch::fingerprint(&sweep(&case).spec_json()), before);
+        std::fs::write(&path, "x_m,height_m\n0,0\n100,2e-4\n900,0\n").unwrap();
+        let after = sweep(&case).spec_json();
+        assert_ne!(batch::fingerprint(&after), before);
+        assert_eq!(
+            after[INPUT_FILES_KEY]["irregularity.profile"]["fnv1a64"],
+            format!("{:016x}", batch::fnv1a64(&std::fs::read(&path).unwrap()))
+        );
+        // A case that reads no file keeps the fingerprint it had before the key existed.
+        assert!(sweep("").spec_json().get(INPUT_FILES_KEY).is_none());
+    }
+
+    /// A profile that cannot be read fails every sample and both bounds of every parameter:
+    /// the error is the case's, without the advice to narrow the ranges or blame a bound.
+    #[test]
+    fn a_case_invalid_at_its_nominal_values_is_reported_as_the_case_not_as_a_sample() {
+        let path = scratch("missing").join("profile.csv");
+        let case = format!("[irregularity]\nprofile = {:?}\n", path.to_str().unwrap());
+        let blamed_on_the_case = |error: StudyError| {
+            let text = error.to_string();
+            assert!(matches!(error, StudyError::Case(_)), "{text}");
+            assert!(text.contains("irregularity.profile"), "{text}");
+            assert!(
+                !text.contains("narrow") && !text.contains("masses"),
+                "{text}"
+            );
+        };
+        std::fs::write(&path, "x_m,height_m\n0,0\n900,0\n").unwrap();
+        let study = sweep(&case);
+        std::fs::remove_file(&path).unwrap();
+        blamed_on_the_case(study.job_costs().unwrap_err());
+        let mut tree = CaseTree::reference();
+        tree.merge_toml(&case, "test").unwrap();
+        let space = "[[parameter]]\npath = \"pantograph.masses[0]\"\nrange_pct = 20\n";
+        blamed_on_the_case(Space::from_toml(space, "test", &tree).unwrap_err());
+    }
 }

@@ -291,12 +291,15 @@ are its list of speeds, each run uses one of them",
                 let case = t
                     .set_path(&parameter.path, toml::Value::Float(v))
                     .and_then(|_| t.build())
-                    .map_err(|e| {
-                        bad(
+                    .map_err(|e| match tree.build() {
+                        // Invalid whatever the parameter (a profile that cannot be read):
+                        // the case's error, not this bound's.
+                        Err(e) => StudyError::Case(e),
+                        Ok(_) => bad(
                             &parameter.path,
                             number(v),
                             &format!("a value giving a valid case: {e}"),
-                        )
+                        ),
                     })?;
                 ends.push(case);
             }
