@@ -198,6 +198,23 @@ pub const MAX_CASE_FILE_BYTES: u64 = 64 << 20;
 /// decompression (512 MiB: about 20 million CSV rows).
 pub const MAX_MEASURED_FILE_BYTES: u64 = 512 << 20;
 
+/// A sentence for an error about a CSV file whose first line is `header`, when that line looks
+/// separated by `;` or a tab rather than commas (a spreadsheet's export in a locale with a
+/// decimal comma): rocs reads commas only, and guessing another separator would also mean
+/// guessing the decimal mark. Empty otherwise.
+pub fn csv_separator_hint(header: &str) -> String {
+    let other = [(';', "';'"), ('\t', "tabs")]
+        .into_iter()
+        .find(|(c, _)| !header.contains(',') && header.contains(*c));
+    match other {
+        Some((_, name)) => format!(
+            " (its header is separated by {name}: rocs reads comma-separated values with '.' \
+as the decimal mark; export the file that way)"
+        ),
+        None => String::new(),
+    }
+}
+
 /// Reads `reader` to its end, or fails once it has given more than `limit` bytes (an
 /// `InvalidData` error that states the limit). Not a check of the file's size beforehand:
 /// a pipe or a device has none, and a user may give `<(zcat record.csv.gz)`.

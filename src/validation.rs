@@ -84,7 +84,7 @@ pub enum ValidationError {
         message: String,
     },
     /// Occurs when a needed column is not in the header.
-    #[error("{path}: no {role} column {wanted}; the header has: {available}")]
+    #[error("{path}: no {role} column {wanted}; the header has: {available}{hint}")]
     MissingColumn {
         /// The file.
         path: String,
@@ -94,6 +94,8 @@ pub enum ValidationError {
         wanted: String,
         /// The header's names.
         available: String,
+        /// Why, when the header is separated by another character than commas, else empty.
+        hint: String,
     },
     /// Occurs when the column to read appears more than once in the header (which one is meant
     /// is ambiguous).
@@ -866,6 +868,7 @@ pub fn parse_record(
                 None => format!("(tried {})", defaults.join(", ")),
             },
             available: available.clone(),
+            hint: crate::fsio::csv_separator_hint(&available),
         })?;
         // A name twice in the header: which column is meant is ambiguous, refused rather than
         // silently reading the first.
@@ -1808,6 +1811,12 @@ mod tests {
         let e = bad("pos,force_N\n0,1\n", &opts);
         assert!(matches!(e, ValidationError::MissingColumn { .. }));
         assert!(e.to_string().contains("pos, force_N"), "{e}");
+        // A spreadsheet's export with ';' (and decimal commas): the error says why.
+        let e = bad("time_s;force_N\n0;1,5\n", &opts);
+        assert!(e.to_string().contains("separated by ';'"), "{e}");
+        assert!(!bad("pos,force_N\n0,1\n", &opts)
+            .to_string()
+            .contains("separated by"));
         let e = bad("position_m,f\n0,1\n", &opts);
         assert!(matches!(
             e,

@@ -477,9 +477,11 @@ fn parse_profile(bytes: &[u8], bad: &dyn Fn(String) -> CaseError) -> Result<Prof
         let line_no = row + 2;
         let record = record.map_err(|e| bad(format!("line {line_no}: {e}")))?;
         if record.len() != 2 {
+            let first_line = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
             return Err(bad(format!(
-                "line {line_no}: expected 2 columns (x [m], height [m]), found {}",
-                record.len()
+                "line {line_no}: expected 2 columns (x [m], height [m]), found {}{}",
+                record.len(),
+                crate::fsio::csv_separator_hint(&String::from_utf8_lossy(first_line))
             )));
         }
         let num = |k: usize| -> Result<f64, CaseError> {
@@ -779,6 +781,21 @@ mod tests {
             .map(|x| a * (TAU * x / wavelength).sin())
             .collect();
         (xs, hs)
+    }
+
+    /// A profile exported with ';' and decimal commas is refused saying why; with commas,
+    /// the same values parse.
+    #[test]
+    fn a_profile_separated_by_semicolons_is_refused_saying_why() {
+        let bad = |what: String| CaseError::range("irregularity.profile", "p.csv", &what);
+        let e = parse_profile(b"x_m;height_m\n0;0\n100;0,0001\n", &bad).unwrap_err();
+        assert!(e.to_string().contains("separated by ';'"), "{e}");
+        let e = parse_profile(b"x_m\theight_m\n0\t0\n", &bad).unwrap_err();
+        assert!(e.to_string().contains("separated by tabs"), "{e}");
+        let e = parse_profile(b"x_m,height_m\n0,0,1\n", &bad).unwrap_err();
+        assert!(!e.to_string().contains("separated by"), "{e}");
+        let (xs, hs) = parse_profile(b"x_m,height_m\n0,0\n100,0.0001\n", &bad).unwrap();
+        assert_eq!((xs, hs), (vec![0.0, 100.0], vec![0.0, 1e-4]));
     }
 
     /// Against the closed form of sampling a sinusoid: a 16.8 mm wave read every 16.67 mm
