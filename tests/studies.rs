@@ -484,13 +484,7 @@ fn a_resume_after_the_profile_changed_is_refused() {
         "x_m,height_m\n0,0\n100,2e-4\n300,0\n",
     )
     .unwrap();
-    let out = rocs(&args, &dir);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("irregularity.profile") && err.contains("profile.csv"),
-        "{err}"
-    );
+    util::refused_in(&dir, &args, &["irregularity.profile", "profile.csv", "another study"]);
     assert_eq!(
         std::fs::read(dir.join("res/journal.jsonl")).unwrap(),
         journal
