@@ -484,7 +484,11 @@ fn a_resume_after_the_profile_changed_is_refused() {
         "x_m,height_m\n0,0\n100,2e-4\n300,0\n",
     )
     .unwrap();
-    util::refused_in(&dir, &args, &["irregularity.profile", "profile.csv", "another study"]);
+    util::refused_in(
+        &dir,
+        &args,
+        &["irregularity.profile", "profile.csv", "another study"],
+    );
     assert_eq!(
         std::fs::read(dir.join("res/journal.jsonl")).unwrap(),
         journal

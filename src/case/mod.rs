@@ -137,6 +137,27 @@ impl Line {
         }
     }
 
+    /// The spans in words, for a listing's first line: `30 spans × 8 m`, or with unequal
+    /// spans `36 spans of 8–10 m, 325.5 m in all; mean span L = 9.042 m`, since the mean is what
+    /// a single `L` (`span_length`, the span-passing frequency v/L) then stands for.
+    pub fn spans_text(&self) -> String {
+        if self.is_uniform() {
+            return format!("{} spans × {} m", self.n_spans, number(self.span_length));
+        }
+        let (shortest, longest) = self
+            .span_lengths
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+        format!(
+            "{} spans of {}–{} m, {} m in all; mean span L = {:.3} m",
+            self.n_spans,
+            number(shortest),
+            number(longest),
+            number(self.length()),
+            self.span_length
+        )
+    }
+
     /// Length of the whole rail \[m\].
     pub fn length(&self) -> f64 {
         *self
@@ -1842,6 +1863,24 @@ mod tests {
         );
         assert!((case.supports[0].mass - 0.8667).abs() < 1e-3);
         assert_eq!(case.evaluation_window(), (80.0, 160.0));
+    }
+
+    /// Unequal spans are described by their range and length, and the `L` that listings use
+    /// is named as their mean (a metro listing printed "36 spans × 9.041666666666666 m").
+    #[test]
+    fn the_spans_are_described_as_they_are() {
+        assert_eq!(Case::reference().line.spans_text(), "30 spans × 8 m");
+        let mut t = CaseTree::reference();
+        t.merge_toml(
+            "[line]\nspan_lengths = [9.0, 8.5, 10.0, 9.0, 8.0, 8.0]\n\
+             [evaluation]\nfirst_span = 2\nlast_span = 5\n",
+            "test",
+        )
+        .unwrap();
+        assert_eq!(
+            t.build().unwrap().line.spans_text(),
+            "6 spans of 8–10 m, 52.5 m in all; mean span L = 8.750 m"
+        );
     }
 
     #[test]

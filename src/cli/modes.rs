@@ -46,8 +46,7 @@ pub fn run(args: &ModesArgs) -> Result<()> {
     }
     let m =
         rocs::modes::analyse_listing(&case, usize::from(args.harmonics), usize::from(args.count))?;
-    let l = m.span_length;
-    outln!("Rail on its supports ({} spans × {l} m):", m.n_spans);
+    outln!("Rail on its supports ({}):", case.line.spans_text());
     outln!(
         "  closed-form markers: one span pinned–pinned f = π/(2L²)·√(EI/ρA) = {:.3} Hz; \
          rigid span bouncing on one support f = √(k_s/(ρA·L + m_s))/2π = {:.3} Hz",

@@ -57,11 +57,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let elapsed = start.elapsed();
     files::write(&args.out, &case, &summary, &runs, !args.no_plots)?;
     outln!(
-        "rocs {} — case `{}`, {} spans × {} m, {} elements per span, Δt = {}",
+        "rocs {} — case `{}`, {}, {} elements per span, Δt = {}",
         env!("CARGO_PKG_VERSION"),
         case.name,
-        case.line.n_spans,
-        case.line.span_length,
+        case.line.spans_text(),
         case.line.elements_per_span,
         files::time_step_text(&case)
     );
