@@ -344,6 +344,17 @@ pub fn run_many(runs: &[(Case, f64)], extent: Extent) -> Vec<Result<Run, Simulat
 /// parallel (each run single-threaded, so the results do not depend on the thread count). The
 /// runs come back in the order of `speeds_kmh`.
 pub fn run_speeds(case: &Case, speeds_kmh: &[f64]) -> Result<Vec<Run>, SpeedError> {
+    run_speeds_cancellable(case, speeds_kmh, &AtomicBool::new(false))
+}
+
+/// [`run_speeds`], each run stopped as [`run_cancellable`] stops once `cancel` is set (the
+/// error is then the first speed's [`SolveError::Cancelled`]). Unset, the runs are
+/// [`run_speeds`]'s, bit for bit.
+pub fn run_speeds_cancellable(
+    case: &Case,
+    speeds_kmh: &[f64],
+    cancel: &AtomicBool,
+) -> Result<Vec<Run>, SpeedError> {
     use rayon::prelude::*;
     let interaction = Interaction::new(case).map_err(|e| SpeedError {
         speed_kmh: None,
@@ -352,7 +363,7 @@ pub fn run_speeds(case: &Case, speeds_kmh: &[f64]) -> Result<Vec<Run>, SpeedErro
     speeds_kmh
         .par_iter()
         .map(|&v| {
-            run_with(case, &interaction, v).map_err(|source| SpeedError {
+            run_with_cancel(case, &interaction, v, Some(cancel)).map_err(|source| SpeedError {
                 speed_kmh: Some(v),
                 source,
             })
@@ -490,14 +501,27 @@ pub fn check_discretisation(
     case: &Case,
     speed_kmh: f64,
 ) -> Result<DiscretisationCheck, SimulationError> {
+    check_discretisation_cancellable(case, speed_kmh, &AtomicBool::new(false))
+}
+
+/// [`check_discretisation`], stopped with [`SolveError::Cancelled`] soon after `cancel` is set:
+/// each of its runs is a [`run_cancellable`], so a check is stopped within
+/// [`crate::solver::interaction::CANCEL_CHECK_STEPS`] steps of whichever run it is in (from
+/// another thread: Ctrl-C in Python). Unset, the check is [`check_discretisation`]'s, bit for
+/// bit.
+pub fn check_discretisation_cancellable(
+    case: &Case,
+    speed_kmh: f64,
+    cancel: &AtomicBool,
+) -> Result<DiscretisationCheck, SimulationError> {
     let dt = case.time_step(speed_kmh);
     let per = case.line.elements_per_span;
     // Both finer cases built before any run: one past a size limit is bad input, found in
     // microseconds (it was found after the base run, seconds in; the Python audit of session 14).
     let (half_case, double_case) = finer_cases(case, speed_kmh)?;
-    let base = run(case, speed_kmh)?.summary;
-    let half_step = run(&half_case, speed_kmh)?.summary;
-    let double_mesh = run(&double_case, speed_kmh)?.summary;
+    let base = run_cancellable(case, speed_kmh, cancel)?.summary;
+    let half_step = run_cancellable(&half_case, speed_kmh, cancel)?.summary;
+    let double_mesh = run_cancellable(&double_case, speed_kmh, cancel)?.summary;
     type Statistic = fn(&SpeedSummary) -> f64;
     let pick: [(&str, Statistic); 4] = [
         ("std_N", |s| s.statistics.std),
@@ -730,5 +754,71 @@ impl Quantity {
             Quantity::StatMin => f.stat_min,
             Quantity::ContactLoss => f.contact_loss_pct,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::interaction::CANCEL_CHECK_STEPS;
+
+    /// The reference case on 8 spans: the checks below run it several times.
+    fn short_case() -> Case {
+        let mut tree = crate::case::CaseTree::reference();
+        for s in [
+            "line.n_spans=8",
+            "evaluation.first_span=3",
+            "evaluation.last_span=6",
+        ] {
+            tree.set_assignment(s).unwrap();
+        }
+        tree.build().unwrap()
+    }
+
+    /// The error of a run stopped at its first check of `cancel`.
+    fn stopped_at_first_check(case: &Case, speed_kmh: f64) -> SimulationError {
+        SimulationError::Solve(SolveError::Cancelled {
+            time_s: CANCEL_CHECK_STEPS as f64 * case.time_step(speed_kmh),
+        })
+    }
+
+    /// Unset, the cancellable check is the plain one, bit for bit; set before the call, it
+    /// stops at the first check of its first run, running none of its three runs to the end.
+    #[test]
+    fn a_cancelled_discretisation_check_stops_in_its_first_run() {
+        let case = short_case();
+        let speed = 120.0;
+        let plain = check_discretisation(&case, speed).unwrap();
+        let unset =
+            check_discretisation_cancellable(&case, speed, &AtomicBool::new(false)).unwrap();
+        assert_eq!(
+            serde_json::to_string(&unset).unwrap(),
+            serde_json::to_string(&plain).unwrap()
+        );
+        let err =
+            check_discretisation_cancellable(&case, speed, &AtomicBool::new(true)).unwrap_err();
+        assert_eq!(err, stopped_at_first_check(&case, speed));
+    }
+
+    /// The same for the runs at several speeds (the campaign's verifications).
+    #[test]
+    fn cancelled_runs_at_several_speeds_stop_at_the_first_check() {
+        let case = short_case();
+        let speeds = [90.0, 120.0];
+        let plain = run_speeds(&case, &speeds).unwrap();
+        let unset = run_speeds_cancellable(&case, &speeds, &AtomicBool::new(false)).unwrap();
+        assert_eq!(plain.len(), unset.len());
+        for (a, b) in plain.iter().zip(&unset) {
+            assert_eq!(
+                serde_json::to_string(&a.summary).unwrap(),
+                serde_json::to_string(&b.summary).unwrap()
+            );
+            let bits =
+                |r: &Run| -> Vec<u64> { r.filtered_force.iter().map(|f| f.to_bits()).collect() };
+            assert_eq!(bits(a), bits(b));
+        }
+        let err = run_speeds_cancellable(&case, &speeds, &AtomicBool::new(true)).unwrap_err();
+        let speed = err.speed_kmh.expect("a run's error, not the assembly's");
+        assert_eq!(err.source, stopped_at_first_check(&case, speed));
     }
 }

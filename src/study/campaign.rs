@@ -29,6 +29,7 @@ use crate::published;
 use crate::simulation::{self, Quantity, Run, SpeedSummary};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Which optimisers a campaign runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -360,7 +361,7 @@ optimised on its own and weights have no meaning",
 
 /// The objective signed so that it is minimised.
 struct Signed<'a> {
-    inner: &'a SimulationObjective,
+    inner: &'a SimulationObjective<'a>,
     sign: f64,
 }
 
@@ -373,6 +374,9 @@ impl Objective for Signed<'_> {
     }
     fn evaluate(&self, x: &[f64]) -> Result<f64, ObjectiveError> {
         self.inner.evaluate(x).map(|v| self.sign * v)
+    }
+    fn cancelled(&self) -> bool {
+        self.inner.cancelled()
     }
 }
 
@@ -424,7 +428,36 @@ fn paper_point(space: &Space, target: &[(f64, f64)]) -> Option<Vec<f64>> {
 
 /// Runs the campaign `spec`.
 pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationResult, StudyError> {
+    run_cancellable(spec, progress, &AtomicBool::new(false))
+}
+
+/// [`run`], stopped with [`StudyError::Cancelled`] soon after `cancel` is set (from another
+/// thread: Ctrl-C in Python). The flag is checked before each target, each verification and
+/// each evaluation of designs (box corners, the optimisers' comparison); the objective's
+/// simulations stop within [`crate::solver::interaction::CANCEL_CHECK_STEPS`] steps and the
+/// optimisers after their batch of evaluations in progress
+/// ([`SimulationObjective::cancellable`]). So a cancel is answered within about one
+/// simulation's first steps or one surrogate iteration, whatever stage the campaign is in.
+/// Unset, the result is [`run`]'s, bit for bit.
+pub fn run_cancellable(
+    spec: &CampaignSpec,
+    progress: &dyn Progress,
+    cancel: &AtomicBool,
+) -> Result<OptimisationResult, StudyError> {
     let targets = validate(spec)?;
+    let check = || {
+        if cancel.load(Ordering::Relaxed) {
+            Err(StudyError::Cancelled)
+        } else {
+            Ok(())
+        }
+    };
+    // A failure once the flag is set is the cancel's (a stopped simulation, an optimiser that
+    // stopped), not a failed run of the campaign.
+    let or_cancelled = |err: StudyError| match check() {
+        Ok(()) => err,
+        Err(cancelled) => cancelled,
+    };
     let mut tree = CaseTree::reference();
     tree.merge_toml(&spec.case_toml, "campaign case")?;
     let speeds = &spec.speeds_kmh;
@@ -434,23 +467,28 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
     let mut logs = Vec::new();
     let mut best = Vec::new();
     for target in &targets {
+        check()?;
         let label = target_label(target);
         let inner = SimulationObjective::new(
             tree.clone(),
             spec.space.clone(),
             target.clone(),
             spec.quantity,
-        );
+        )
+        .cancellable(cancel);
         let objective = Signed {
             inner: &inner,
             sign,
         };
         let verify = |name: &str, x: &[f64], evaluations| -> Result<VerifiedDesign, StudyError> {
+            check()?;
             let case = spec.space.case(&tree, x)?;
             let runs =
-                simulation::run_speeds(&case, speeds).map_err(|source| StudyError::Simulation {
-                    context: format!("verifying {name} of {label}"),
-                    source,
+                simulation::run_speeds_cancellable(&case, speeds, cancel).map_err(|source| {
+                    or_cancelled(StudyError::Simulation {
+                        context: format!("verifying {name} of {label}"),
+                        source,
+                    })
                 })?;
             Ok(VerifiedDesign {
                 label: name.into(),
@@ -466,12 +504,13 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
         let d = spec.space.dimension();
         if corners_fit(d, (1usize << d) + 1) {
             // The best corner of the box: a reference, simulated outside every budget.
+            check()?;
             let cs =
                 evaluate_points(&objective, corners(objective.bounds())).map_err(|source| {
-                    StudyError::Optimise {
+                    or_cancelled(StudyError::Optimise {
                         method: "best corner".into(),
                         source,
-                    }
+                    })
                 })?;
             if let Some((i, v)) = best_evaluated(&cs) {
                 progress.note(&format!(
@@ -492,6 +531,7 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
             .map(|r| spec.seed.wrapping_add(r))
             .collect();
         let before = inner.simulations();
+        check()?;
         let c = comparison::compare(
             &objective,
             &methods,
@@ -501,13 +541,15 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
             spec.budget,
             &seeds,
         )
-        .map_err(|source| StudyError::Optimise {
-            method: methods
-                .iter()
-                .map(|m| m.name())
-                .collect::<Vec<_>>()
-                .join(", "),
-            source,
+        .map_err(|source| {
+            or_cancelled(StudyError::Optimise {
+                method: methods
+                    .iter()
+                    .map(|m| m.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                source,
+            })
         })?;
         progress.note(&format!(
             "[{label}] {} simulations for {} runs of {} evaluations from a {}-point {} design",
@@ -663,6 +705,7 @@ pub fn run(spec: &CampaignSpec, progress: &dyn Progress) -> Result<OptimisationR
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::study::NoProgress;
 
     fn spec() -> CampaignSpec {
         let tree = CaseTree::reference();
@@ -680,6 +723,81 @@ mod tests {
             repeats: 1,
             seed: 0,
         }
+    }
+
+    /// A campaign small enough to run several times in a test: one variable (m1) on 8 spans
+    /// at one speed, CMA-ES with a budget of 6 (and the 2 box corners, the verifications).
+    fn small_spec() -> CampaignSpec {
+        let mut tree = CaseTree::reference();
+        for s in [
+            "line.n_spans=8",
+            "evaluation.first_span=3",
+            "evaluation.last_span=6",
+        ] {
+            tree.set_assignment(s).unwrap();
+        }
+        let m1 = "[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n";
+        CampaignSpec {
+            case_toml: tree.to_toml_string(),
+            space: Space::from_toml(m1, "space", &tree).unwrap(),
+            speeds_kmh: vec![120.0],
+            budget: 6,
+            initial: default_initial(Method::Direct, 1, 6),
+            ..spec()
+        }
+    }
+
+    /// Unset, the cancel flag changes nothing, bit for bit; set before the call, the campaign
+    /// returns `StudyError::Cancelled` (not an input error) before its first simulation.
+    #[test]
+    fn a_cancelled_campaign_stops_before_simulating_and_an_unset_flag_changes_nothing() {
+        let spec = small_spec();
+        let json = |r: &OptimisationResult| serde_json::to_string(r).unwrap();
+        let started = std::time::Instant::now();
+        let plain = run(&spec, &NoProgress).unwrap();
+        let whole = started.elapsed();
+        let unset = run_cancellable(&spec, &NoProgress, &AtomicBool::new(false));
+        assert_eq!(json(&unset.unwrap()), json(&plain));
+        let started = std::time::Instant::now();
+        let err = run_cancellable(&spec, &NoProgress, &AtomicBool::new(true)).unwrap_err();
+        let cancelled = started.elapsed();
+        assert!(matches!(err, StudyError::Cancelled), "{err}");
+        assert!(!err.is_input_error());
+        assert!(
+            cancelled * 20 < whole,
+            "cancelled in {cancelled:?}, the whole campaign took {whole:?}"
+        );
+    }
+
+    /// Sets the flag on the campaign's first note (after the box corners are evaluated) and
+    /// keeps the notes.
+    struct CancelOnNote<'a> {
+        cancel: &'a AtomicBool,
+        notes: std::sync::Mutex<Vec<String>>,
+    }
+
+    impl Progress for CancelOnNote<'_> {
+        fn note(&self, text: &str) {
+            self.cancel.store(true, Ordering::Relaxed);
+            self.notes.lock().unwrap().push(text.into());
+        }
+    }
+
+    /// A flag set between two stages stops the campaign at the next one: the best corner's
+    /// verification returns `Cancelled`, and the optimisers (which note their simulations
+    /// when they end) never run.
+    #[test]
+    fn a_flag_set_between_stages_stops_the_campaign_at_the_next() {
+        let cancel = AtomicBool::new(false);
+        let progress = CancelOnNote {
+            cancel: &cancel,
+            notes: Default::default(),
+        };
+        let err = run_cancellable(&small_spec(), &progress, &cancel).unwrap_err();
+        assert!(matches!(err, StudyError::Cancelled), "{err}");
+        let notes = progress.notes.into_inner().unwrap();
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(notes[0].contains("box corners"), "{notes:?}");
     }
 
     /// Weights without `joint` were silently ignored; a budget or a number of seeds without

@@ -123,6 +123,11 @@ pub enum StudyError {
         /// The failure.
         source: optimise::OptimiseError,
     },
+    /// Occurs when the caller cancelled the study before it finished (the flag of
+    /// [`campaign::run_cancellable`], set from another thread: Ctrl-C in Python): there is no
+    /// result. Neither the input's fault nor a failed run.
+    #[error("cancelled by the caller before the study finished: no result")]
+    Cancelled,
     /// Occurs when the output directory holds results that a run would mix with its own.
     #[error("{path}: {message}")]
     OutputDirectory {
@@ -149,7 +154,7 @@ impl StudyError {
             | StudyError::Case(_)
             | StudyError::OutputDirectory { .. } => true,
             StudyError::Optimise { source, .. } => source.is_input_error(),
-            StudyError::FailedRuns { .. } | StudyError::Io { .. } => false,
+            StudyError::FailedRuns { .. } | StudyError::Io { .. } | StudyError::Cancelled => false,
             StudyError::Simulation { source, .. } => source.is_input_error(),
         }
     }

@@ -5,11 +5,14 @@ use super::plan::Quantity;
 use super::space::Space;
 use crate::case::CaseTree;
 use crate::simulation::{self, Run};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// The cancel flag of an objective built without one: never set.
+static NEVER: AtomicBool = AtomicBool::new(false);
 
 /// Minimise a weighted mean of one quantity over one or more speeds, over the box of a space.
 #[derive(Debug)]
-pub struct SimulationObjective {
+pub struct SimulationObjective<'c> {
     tree: CaseTree,
     space: Space,
     /// (speed [km/h], weight).
@@ -17,9 +20,11 @@ pub struct SimulationObjective {
     quantity: Quantity,
     bounds: Vec<(f64, f64)>,
     simulations: AtomicUsize,
+    /// Stops the evaluations once set ([`SimulationObjective::cancellable`]).
+    cancel: &'c AtomicBool,
 }
 
-impl SimulationObjective {
+impl SimulationObjective<'static> {
     /// The objective `Σ wᵢ q(vᵢ) / Σ wᵢ` for `targets = [(vᵢ, wᵢ)]`.
     pub fn new(tree: CaseTree, space: Space, targets: Vec<(f64, f64)>, quantity: Quantity) -> Self {
         let bounds = space
@@ -34,9 +39,23 @@ impl SimulationObjective {
             quantity,
             bounds,
             simulations: AtomicUsize::new(0),
+            cancel: &NEVER,
         }
     }
 
+    /// The objective with its evaluations stopped by `cancel` (set from another thread): once
+    /// it is set, a simulation in progress stops within
+    /// [`crate::solver::interaction::CANCEL_CHECK_STEPS`] steps
+    /// ([`simulation::run_cancellable`]), a new evaluation fails before it builds its case,
+    /// and [`Objective::cancelled`] says so, so that the optimisers stop instead of ranking
+    /// the failures `+∞` and spending the rest of their budget. Unset, every value is
+    /// [`SimulationObjective::new`]'s, bit for bit.
+    pub fn cancellable(self, cancel: &AtomicBool) -> SimulationObjective<'_> {
+        SimulationObjective { cancel, ..self }
+    }
+}
+
+impl SimulationObjective<'_> {
     /// Simulations run so far (one per speed per evaluation).
     pub fn simulations(&self) -> usize {
         self.simulations.load(Ordering::Relaxed)
@@ -49,7 +68,7 @@ impl SimulationObjective {
     }
 }
 
-impl Objective for SimulationObjective {
+impl Objective for SimulationObjective<'_> {
     fn dimension(&self) -> usize {
         self.bounds.len()
     }
@@ -59,6 +78,11 @@ impl Objective for SimulationObjective {
     }
 
     fn evaluate(&self, x: &[f64]) -> Result<f64, ObjectiveError> {
+        if self.cancelled() {
+            return Err(ObjectiveError::new(
+                "cancelled before the simulation started",
+            ));
+        }
         let case = self
             .space
             .case(&self.tree, x)
@@ -66,11 +90,60 @@ impl Objective for SimulationObjective {
         let (mut sum, mut weights) = (0.0, 0.0);
         for &(speed, weight) in &self.targets {
             self.simulations.fetch_add(1, Ordering::Relaxed);
-            let run =
-                simulation::run(&case, speed).map_err(|e| ObjectiveError::new(e.to_string()))?;
+            let run = simulation::run_cancellable(&case, speed, self.cancel)
+                .map_err(|e| ObjectiveError::new(e.to_string()))?;
             sum += weight * self.quantity.of(&run.summary);
             weights += weight;
         }
         Ok(sum / weights)
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn objective() -> SimulationObjective<'static> {
+        let mut tree = CaseTree::reference();
+        for s in [
+            "line.n_spans=8",
+            "evaluation.first_span=3",
+            "evaluation.last_span=6",
+        ] {
+            tree.set_assignment(s).unwrap();
+        }
+        let space = Space::builtin("paper5", &tree).unwrap();
+        SimulationObjective::new(tree, space, vec![(90.0, 1.0), (120.0, 2.0)], Quantity::Std)
+    }
+
+    /// Unset, a cancellable objective's value is the plain one's, bit for bit; set, an
+    /// evaluation fails without simulating and the objective says it was cancelled.
+    #[test]
+    fn a_cancelled_objective_fails_before_simulating() {
+        let plain = objective();
+        let x: Vec<f64> = plain
+            .bounds()
+            .iter()
+            .map(|(lo, hi)| 0.3 * lo + 0.7 * hi)
+            .collect();
+        let unset = AtomicBool::new(false);
+        let cancellable = objective().cancellable(&unset);
+        let value = plain.evaluate(&x).unwrap();
+        assert_eq!(cancellable.evaluate(&x).unwrap().to_bits(), value.to_bits());
+        assert!(!cancellable.cancelled());
+        assert_eq!(cancellable.simulations(), 2);
+        unset.store(true, Ordering::Relaxed);
+        assert!(cancellable.cancelled());
+        let err = cancellable.evaluate(&x).unwrap_err();
+        assert!(err.message.contains("cancelled"), "{err}");
+        assert_eq!(
+            cancellable.simulations(),
+            2,
+            "no simulation after the cancel"
+        );
     }
 }

@@ -149,6 +149,9 @@ impl<O: Objective + ?Sized> Objective for Recording<'_, O> {
         }
         rs
     }
+    fn cancelled(&self) -> bool {
+        self.inner.cancelled()
+    }
 }
 
 /// CMA-ES from an evaluated start: mean at the start's best point, `σ₀ = 0.2` of the range,
@@ -448,6 +451,54 @@ pub fn compare<O: Objective + ?Sized>(
 mod tests {
     use super::super::testfunctions::KnownProblem;
     use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// Branin, cancelled by its caller once it has made `after` evaluations.
+    struct CancelledAfter {
+        inner: KnownProblem,
+        after: usize,
+        made: AtomicUsize,
+    }
+
+    impl Objective for CancelledAfter {
+        fn dimension(&self) -> usize {
+            self.inner.dimension()
+        }
+        fn bounds(&self) -> &[(f64, f64)] {
+            self.inner.bounds()
+        }
+        fn evaluate(&self, x: &[f64]) -> Result<f64, ObjectiveError> {
+            self.made.fetch_add(1, Ordering::Relaxed);
+            self.inner.evaluate(x)
+        }
+        fn cancelled(&self) -> bool {
+            self.made.load(Ordering::Relaxed) >= self.after
+        }
+    }
+
+    /// Once the objective says it was cancelled, every method stops after the batch in which
+    /// it does, with `OptimiseError::Cancelled`, instead of spending the rest of its budget
+    /// (60 evaluations here; cancelled after 16, past the 12 of the initial design). The
+    /// largest batch is a CMA-ES generation, 6 points for D = 2.
+    #[test]
+    fn a_cancelled_objective_stops_every_method_at_its_next_batch() {
+        for method in Method::ALL {
+            let f = CancelledAfter {
+                inner: KnownProblem::branin(),
+                after: 16,
+                made: AtomicUsize::new(0),
+            };
+            let settings = MethodSettings::default();
+            let r = compare(&f, &[method], &settings, InitialDesign::Lhs, 12, 60, &[0]);
+            assert_eq!(r.err(), Some(OptimiseError::Cancelled), "{}", method.name());
+            let made = f.made.load(Ordering::Relaxed);
+            assert!(
+                (16..16 + 6).contains(&made),
+                "{}: {made} evaluations",
+                method.name()
+            );
+        }
+    }
 
     #[test]
     fn every_method_gets_the_same_start_and_budget() {

@@ -28,6 +28,15 @@
 //! if nothing has succeeded yet, otherwise with the best point found so far and
 //! [`TerminationReason::AllEvaluationsFailed`].
 //!
+//! # Cancellation
+//!
+//! An objective whose evaluations were cancelled by its caller (a Ctrl-C, through a flag set
+//! from another thread) says so with [`Objective::cancelled`]: every batch of evaluations is
+//! followed by that check, and once it holds the optimisers stop with
+//! [`OptimiseError::Cancelled`] instead of ranking the failed evaluations `+∞` and going on
+//! (training surrogates, proposing points) until their budget is spent. An objective that is
+//! never cancelled changes nothing: the check is one call per batch.
+//!
 //! # Determinism
 //!
 //! Every algorithm draws all its random numbers on the calling thread from a
@@ -105,6 +114,13 @@ pub trait Objective: Sync {
     /// rayon pool (`par_iter`, order-preserving).
     fn evaluate_batch(&self, xs: &[Vec<f64>]) -> Vec<Result<f64, ObjectiveError>> {
         xs.par_iter().map(|x| self.evaluate(x)).collect()
+    }
+
+    /// Whether the caller has cancelled the evaluations: checked after every batch, the
+    /// optimisers then stop with [`OptimiseError::Cancelled`] (see the module's
+    /// "Cancellation"). Default: never. An objective that wraps another must forward it.
+    fn cancelled(&self) -> bool {
+        false
     }
 }
 
@@ -270,6 +286,10 @@ pub enum OptimiseError {
         /// Message of the last failure.
         last_error: String,
     },
+    /// Occurs when the objective was cancelled by its caller ([`Objective::cancelled`]): the
+    /// run stopped after the batch in which it saw it, with no result.
+    #[error("cancelled by the objective's caller")]
+    Cancelled,
 }
 
 /// One evaluated point: `value` is `None` when the evaluation failed or was not finite.
@@ -287,6 +307,9 @@ pub fn evaluate_points<O: Objective + ?Sized>(
     points: Vec<Vec<f64>>,
 ) -> Result<Vec<Evaluated>, OptimiseError> {
     let results = objective.evaluate_batch(&points);
+    if objective.cancelled() {
+        return Err(OptimiseError::Cancelled);
+    }
     if results.len() != points.len() {
         return Err(OptimiseError::BatchLength {
             expected: points.len(),
@@ -344,13 +367,14 @@ pub(crate) fn check_start(
 
 impl OptimiseError {
     /// Whether the input is at fault (a bad setting or problem: exit status 2) rather than the
-    /// run (a failed training, every evaluation failed: exit status 1).
+    /// run (a failed training, every evaluation failed, a cancel: exit status 1).
     pub fn is_input_error(&self) -> bool {
         !matches!(
             self,
             OptimiseError::BatchLength { .. }
                 | OptimiseError::Surrogate { .. }
                 | OptimiseError::AllEvaluationsFailed { .. }
+                | OptimiseError::Cancelled
         )
     }
 }
@@ -431,6 +455,9 @@ impl<'a, O: Objective + ?Sized> Evaluator<'a, O> {
     /// has ever succeeded.
     pub(crate) fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<BatchOutcome, OptimiseError> {
         let results = self.objective.evaluate_batch(xs);
+        if self.objective.cancelled() {
+            return Err(OptimiseError::Cancelled);
+        }
         if results.len() != xs.len() {
             return Err(OptimiseError::BatchLength {
                 expected: xs.len(),
