@@ -124,7 +124,8 @@ def check_discretisation(case: Optional[Case], speed_kmh: float) -> Dict[str, An
     """How far ``case`` (None: the reference case) at ``speed_kmh`` [km/h] is from converged,
     as ``rocs simulate --check-discretisation``: the ``discretisation_check`` entry of
     ``summary.json`` (changes with Δt/2 and 2× elements, Richardson ``estimated_error`` [N] per
-    statistic) plus ``advice``, the sentence the command line prints. About five runs."""
+    statistic) plus ``advice``, the sentence the command line prints. About five runs; Ctrl-C
+    stops it within milliseconds."""
 
 def simulate_many(
     cases: Union[Sequence[Case], npt.ArrayLike],
@@ -236,4 +237,5 @@ def optimise(
     ``"nn-ga"``, ``"ego"``, ``"direct"`` (CMA-ES), ``"both"`` or ``"all"``; default initial
     design: the CLI's (5 D maximin-LHS points, at most half the budget, at least what the
     method needs: the NN-GA's committee when it runs, else D + 2); default space ``paper5``). Table: the rows
-    of ``optimum.csv``; data: ``optimum.json``."""
+    of ``optimum.csv``; data: ``optimum.json``. Ctrl-C stops it within a simulation's first
+    steps or an optimiser's iteration."""

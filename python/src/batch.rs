@@ -59,16 +59,7 @@ where
     T: Send,
     F: Fn(std::ops::Range<usize>) -> Vec<T> + Sync,
 {
-    // `threads` comes from `convert::threads`, which checked it against 1..=MAX_THREADS.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| {
-            PyValueError::new_err(format!(
-                "cannot start {} threads: {e}",
-                threads.map_or("all cores'".into(), |n| n.to_string())
-            ))
-        })?;
+    let pool = pool(threads)?;
     let done = AtomicUsize::new(0);
     let mut reported = usize::MAX;
     let report = || match progress {
@@ -101,6 +92,21 @@ where
         .into_iter()
         .flat_map(|r| r.expect("no job is skipped without a cancel"))
         .collect())
+}
+
+/// A rayon pool of `threads` workers (all cores when `None`), for the calls that take a
+/// `threads` argument: work `install`ed in it runs its parallel loops there.
+pub fn pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    // `threads` comes from `convert::threads`, which checked it against 1..=MAX_THREADS.
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| {
+            PyValueError::new_err(format!(
+                "cannot start {} threads: {e}",
+                threads.map_or("all cores'".into(), |n| n.to_string())
+            ))
+        })
 }
 
 /// Runs `work(cancel)` on a worker thread while this thread, with the GIL released, waits for

@@ -179,7 +179,8 @@ pub fn simulate(
 /// ``time_step_s``, ``elements_per_span``, ``element_passing_frequency_hz``, per statistic its
 /// ``value`` [N], ``half_time_step``, ``double_elements`` and Richardson ``estimated_error``
 /// [N] and ``estimated_error_pct`` — plus ``advice``, the sentence the command line prints
-/// (converged within 0.5 %, or what to change). The GIL is released while it runs.
+/// (converged within 0.5 %, or what to change). The GIL is released while it runs; Ctrl-C
+/// stops it within milliseconds, in whichever of its runs it is (``KeyboardInterrupt``).
 ///
 /// Raises :class:`rocs.CaseError` when the speed does not suit the case and
 /// :class:`rocs.SimulationError` on a numerical blow-up.
@@ -191,13 +192,17 @@ pub fn check_discretisation<'py>(
     #[pyo3(from_py_with = crate::convert::speed_kmh)] speed_kmh: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let case = case_at_speed(case, speed_kmh)?;
-    let check = py
-        .detach(|| simulation::check_discretisation(&case, speed_kmh))
-        .map_err(|e| match e {
-            // A finer case past a size limit: bad input, raised before any run.
-            simulation::SimulationError::Case(c) => errors::case(*c),
-            e => errors::simulation(speed_kmh, e),
-        })?;
+    // As in `simulate`: on a worker thread that the solver's cancel hook stops.
+    let check = crate::batch::interruptible(
+        py,
+        || Ok(()),
+        |cancel| simulation::check_discretisation_cancellable(&case, speed_kmh, cancel),
+    )?
+    .map_err(|e| match e {
+        // A finer case past a size limit: bad input, raised before any run.
+        simulation::SimulationError::Case(c) => errors::case(*c),
+        e => errors::simulation(speed_kmh, e),
+    })?;
     let out = crate::convert::to_python(py, &check)?;
     out.set_item("advice", check.advice())?;
     Ok(out)

@@ -1,9 +1,10 @@
 //! `rocs.sweep`, `rocs.sobol` and `rocs.optimise`: the library's study runners. Sweeps and Sobol
 //! studies run their jobs on the interruptible parallel runner of `batch.rs`, in memory (no
 //! journal), and build the library's typed results from the records; a campaign runs
-//! `rocs::study::campaign::run`. Tables are those results' rows, with the CLI's columns.
+//! `rocs::study::campaign::run_cancellable` on an interruptible worker thread. Tables are those
+//! results' rows, with the CLI's columns.
 
-use crate::batch::{base_tree, run_parallel, run_parallel_groups};
+use crate::batch::{base_tree, run_parallel_groups};
 use crate::case::PyCase;
 use crate::convert;
 use crate::errors;
@@ -403,8 +404,9 @@ pub fn sobol(
 ///
 /// ``result.table``: the rows of ``optimum.csv`` (``target``, ``design``, ``evaluations``,
 /// ``objective_<quantity>``, the variables by path, σ/max/min at every speed).
-/// ``result.data``: ``optimum.json`` (designs, optimiser logs). Ctrl-C is honoured when the
-/// campaign ends (the library's optimisers have no cancellation point).
+/// ``result.data``: ``optimum.json`` (designs, optimiser logs). The GIL is released while it
+/// runs; Ctrl-C stops it within a simulation's first steps or an optimiser's iteration
+/// (``KeyboardInterrupt``), whatever stage the campaign is in.
 #[pyfunction]
 #[pyo3(signature = (space = None, speeds_kmh = None, method = "all".into(), objective = "std".into(), *, joint = false, weights = None, budget = 100, initial = None, seed = 0, case = None, threads = None))]
 #[pyo3(
@@ -452,10 +454,20 @@ pub fn optimise(
         seed,
     };
     campaign::validate(&spec).map_err(study_error)?;
-    let mut outcome = run_parallel(py, 1, threads, None, |_| {
-        campaign::run(&spec, &rocs::study::runner::NoProgress)
-    })?;
-    let optimum = outcome.pop().expect("one job").map_err(study_error)?;
+    // The campaign's parallel loops (the optimisers' batches, the speeds of a verification) run
+    // in a pool of `threads`; on a worker thread whose cancel flag the campaign checks, so a
+    // Ctrl-C is a KeyboardInterrupt within milliseconds, not when the campaign ends.
+    let pool = crate::batch::pool(threads)?;
+    let optimum = crate::batch::interruptible(
+        py,
+        || Ok(()),
+        |cancel| {
+            pool.install(|| {
+                campaign::run_cancellable(&spec, &rocs::study::runner::NoProgress, cancel)
+            })
+        },
+    )?
+    .map_err(study_error)?;
     let column =
         |q: Quantity, v: f64| format!("{}_at_{}kmh", q.column(), rocs::output::speed_label(v));
     let rows: Vec<Row> = optimum

@@ -103,7 +103,8 @@ except KeyboardInterrupt:
 print(f"finished {time.perf_counter() - t:.2f}", flush=True)
 """
 
-# Each call takes far longer than the 2 s the test waits before its Ctrl-C.
+# Each call takes far longer than the time the test waits before its Ctrl-C (2 s unless WAIT
+# says otherwise) plus the bound on how soon it must stop.
 LONG_CALLS = {
     # 2000 runs take about 10 s on 2 cores.
     "simulate_many": """
@@ -117,7 +118,25 @@ case = rocs.Case.reference()
 case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 1e-5})
 call = lambda: rocs.simulate(case, 120)
 """,
+    # The same run, then with twice its steps (Δt/2) and with twice its elements: about 60 s
+    # (70 s for `rocs simulate --check-discretisation` on it, its own run included), which
+    # answered Ctrl-C only when the whole check ended.
+    "check_discretisation": """
+case = rocs.Case.reference()
+case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 1e-5})
+call = lambda: rocs.check_discretisation(case, 120)
+""",
+    # Three optimisers with the default budget of 100 evaluations at 40 km/h (slow runs): 30 s
+    # on 2 cores (`rocs optimize --speed 40`), which answered Ctrl-C only when it ended. The
+    # Ctrl-C comes in the optimisers' comparison (WAIT), past the box corners and the initial
+    # design (about 5 s), so that the optimisers must stop, not only the campaign's stages.
+    "optimise": """
+call = lambda: rocs.optimise("paper5", [40], method="all", threads=2)
+""",
 }
+
+
+WAIT = {"optimise": 8.0}
 
 
 @pytest.mark.parametrize("name", LONG_CALLS)
@@ -126,7 +145,7 @@ def test_ctrl_c_stops_a_long_call(name):
     p = subprocess.Popen([sys.executable, "-c", program], stdout=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "started"
-        time.sleep(2.0)
+        time.sleep(WAIT.get(name, 2.0))
         sent = time.perf_counter()
         p.send_signal(signal.SIGINT)
         out, _ = p.communicate(timeout=120)
@@ -136,5 +155,9 @@ def test_ctrl_c_stops_a_long_call(name):
     assert p.returncode == 42, out
     assert out.startswith("interrupted"), out
     # simulate_many: the runs in flight finish (a run takes well under a second), none start.
-    # simulate: the solver stops within a few hundred steps, milliseconds.
-    assert stopped < {"simulate_many": 5.0, "simulate": 2.0}[name], stopped
+    # simulate, check_discretisation: the solver stops within a few hundred steps, milliseconds.
+    # optimise: the runs in flight stop so, the optimisers after their batch in progress (a
+    # surrogate iteration, tens of milliseconds).
+    bound = {"simulate_many": 5.0, "simulate": 2.0, "check_discretisation": 2.0, "optimise": 2.0}
+    print(f"{name}: stopped {stopped:.3f} s after SIGINT")
+    assert stopped < bound[name], stopped
