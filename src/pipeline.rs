@@ -171,8 +171,12 @@ fn specs(r: &Reproduction) -> Result<Specs, PipelineError> {
         repeats: 1,
         seed: 0,
     };
-    // The analysis settings are part of a stage's result, so they are in its key.
-    let key = |v: serde_json::Value| batch::fingerprint(&v);
+    // The analysis settings are part of a stage's result, so they are in its key, and so is
+    // the content of the files the case reads (a measured profile: its path alone left a
+    // stage "done before" after the file was edited).
+    let files = crate::study::plan::input_file_hashes(&r.tree);
+    let key =
+        |v: serde_json::Value| batch::fingerprint(&crate::study::plan::with_input_files(v, &files));
     let case_json = r.tree.to_json();
     let mut keys = BTreeMap::new();
     keys.insert("simulate", key(serde_json::json!({"simulate": case_json})));
@@ -458,4 +462,42 @@ pub fn run(r: &Reproduction, progress: &dyn Progress) -> Result<PathBuf, Pipelin
         &blocks,
     )?;
     Ok(report_dir.join("index.html"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reproduction of a case with a measured profile: editing the profile changes every
+    /// stage's key (so a stage done before is not skipped with the old profile's results);
+    /// the same bytes again change none.
+    #[test]
+    fn the_stage_keys_cover_the_content_of_the_profile() {
+        let dir = std::env::temp_dir().join(format!("rocs-pipeline-keys-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("profile.csv");
+        let mut tree = CaseTree::reference();
+        tree.merge_toml(
+            &format!("[irregularity]\nprofile = {:?}\n", path.to_str().unwrap()),
+            "test",
+        )
+        .unwrap();
+        let r = Reproduction {
+            tree,
+            case_source: "test".into(),
+            quick: true,
+            dir: dir.join("out"),
+            measured: None,
+        };
+        let keys = |text: &str| {
+            std::fs::write(&path, text).unwrap();
+            specs(&r).unwrap().keys
+        };
+        let before = keys("x_m,height_m\n0,0\n100,1e-4\n300,0\n");
+        assert_eq!(keys("x_m,height_m\n0,0\n100,1e-4\n300,0\n"), before);
+        let after = keys("x_m,height_m\n0,0\n100,2e-4\n300,0\n");
+        for stage in ["simulate", "sweep", "sensitivity", "optimize"] {
+            assert_ne!(after[stage], before[stage], "{stage}");
+        }
+    }
 }

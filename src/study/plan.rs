@@ -74,7 +74,7 @@ pub const INPUT_FILES_KEY: &str = "input_files";
 /// Field → `{"path", "fnv1a64"}` for each file `tree` reads. A file that cannot be read gets
 /// the error instead of a hash (the case's own check reports it when the case is built), so
 /// that the fingerprint changes when it becomes readable.
-fn input_file_hashes(tree: &CaseTree) -> serde_json::Map<String, serde_json::Value> {
+pub fn input_file_hashes(tree: &CaseTree) -> serde_json::Map<String, serde_json::Value> {
     tree.input_files()
         .into_iter()
         .map(|(field, path)| {
@@ -91,6 +91,22 @@ fn input_file_hashes(tree: &CaseTree) -> serde_json::Map<String, serde_json::Val
             (field.to_string(), entry)
         })
         .collect()
+}
+
+/// `spec` (a JSON object) with the content hashes `files` ([`input_file_hashes`]) under
+/// [`INPUT_FILES_KEY`]; with no files, `spec` as it is, so that a case that reads no file keeps
+/// the fingerprints it had before the key existed.
+pub fn with_input_files(
+    mut spec: serde_json::Value,
+    files: &serde_json::Map<String, serde_json::Value>,
+) -> serde_json::Value {
+    if let (false, Some(map)) = (files.is_empty(), spec.as_object_mut()) {
+        map.insert(
+            INPUT_FILES_KEY.into(),
+            serde_json::Value::Object(files.clone()),
+        );
+    }
+    spec
 }
 
 /// Any study.
@@ -244,20 +260,12 @@ effect (give a larger N or a scramble seed)",
     /// a resume after the file was edited mixed runs on two profiles (before session 16).
     pub fn spec_json(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(&self.spec).expect("spec serialises");
-        if let Some(map) = v.as_object_mut() {
-            if let StudySpec::Sensitivity(_) = &self.spec {
-                for key in ANALYSIS_KEYS {
-                    map.remove(key);
-                }
-            }
-            if !self.input_files.is_empty() {
-                map.insert(
-                    INPUT_FILES_KEY.into(),
-                    serde_json::Value::Object(self.input_files.clone()),
-                );
+        if let (StudySpec::Sensitivity(_), Some(map)) = (&self.spec, v.as_object_mut()) {
+            for key in ANALYSIS_KEYS {
+                map.remove(key);
             }
         }
-        v
+        with_input_files(v, &self.input_files)
     }
 
     /// The parameter space.
