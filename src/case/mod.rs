@@ -845,6 +845,21 @@ impl CaseTree {
         }
     }
 
+    /// The reference case on 8 spans (spans 3–6 evaluated): for unit tests that run it
+    /// several times.
+    #[cfg(test)]
+    pub(crate) fn short_reference() -> Self {
+        let mut tree = Self::reference();
+        for s in [
+            "line.n_spans=8",
+            "evaluation.first_span=3",
+            "evaluation.last_span=6",
+        ] {
+            tree.set_assignment(s).expect("a valid assignment");
+        }
+        tree
+    }
+
     /// Merges a TOML document (a full or partial case) into this tree.
     pub fn merge_toml(&mut self, text: &str, source_name: &str) -> Result<(), CaseError> {
         let user: Table = text
