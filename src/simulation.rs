@@ -764,15 +764,7 @@ mod tests {
 
     /// The reference case on 8 spans: the checks below run it several times.
     fn short_case() -> Case {
-        let mut tree = crate::case::CaseTree::reference();
-        for s in [
-            "line.n_spans=8",
-            "evaluation.first_span=3",
-            "evaluation.last_span=6",
-        ] {
-            tree.set_assignment(s).unwrap();
-        }
-        tree.build().unwrap()
+        crate::case::CaseTree::short_reference().build().unwrap()
     }
 
     /// The error of a run stopped at its first check of `cancel`.
@@ -782,18 +774,23 @@ mod tests {
         })
     }
 
-    /// Unset, the cancellable check is the plain one, bit for bit; set before the call, it
-    /// stops at the first check of its first run, running none of its three runs to the end.
+    /// Unset, the cancellable check's three values of each statistic are those of the three
+    /// runs without a flag ([`run`]), bit for bit; set before the call, it stops at the first
+    /// check of its first run, running none of its three runs to the end. (The plain
+    /// [`check_discretisation`] is this function with an unset flag, so it is no reference.)
     #[test]
     fn a_cancelled_discretisation_check_stops_in_its_first_run() {
         let case = short_case();
         let speed = 120.0;
-        let plain = check_discretisation(&case, speed).unwrap();
         let unset =
             check_discretisation_cancellable(&case, speed, &AtomicBool::new(false)).unwrap();
+        let (half, double) = finer_cases(&case, speed).unwrap();
+        let std = |c: &Case| run(c, speed).unwrap().summary.statistics.std.to_bits();
+        let s = &unset.statistics[0];
+        assert_eq!(s.statistic, "std_N");
         assert_eq!(
-            serde_json::to_string(&unset).unwrap(),
-            serde_json::to_string(&plain).unwrap()
+            [s.value, s.half_time_step, s.double_elements].map(f64::to_bits),
+            [std(&case), std(&half), std(&double)]
         );
         let err =
             check_discretisation_cancellable(&case, speed, &AtomicBool::new(true)).unwrap_err();
@@ -805,7 +802,8 @@ mod tests {
     fn cancelled_runs_at_several_speeds_stop_at_the_first_check() {
         let case = short_case();
         let speeds = [90.0, 120.0];
-        let plain = run_speeds(&case, &speeds).unwrap();
+        // Against runs without a flag ([`run`]): `run_speeds` is this with an unset flag.
+        let plain: Vec<Run> = speeds.iter().map(|&v| run(&case, v).unwrap()).collect();
         let unset = run_speeds_cancellable(&case, &speeds, &AtomicBool::new(false)).unwrap();
         assert_eq!(plain.len(), unset.len());
         for (a, b) in plain.iter().zip(&unset) {

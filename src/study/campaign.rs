@@ -728,14 +728,7 @@ mod tests {
     /// A campaign small enough to run several times in a test: one variable (m1) on 8 spans
     /// at one speed, CMA-ES with a budget of 6 (and the 2 box corners, the verifications).
     fn small_spec() -> CampaignSpec {
-        let mut tree = CaseTree::reference();
-        for s in [
-            "line.n_spans=8",
-            "evaluation.first_span=3",
-            "evaluation.last_span=6",
-        ] {
-            tree.set_assignment(s).unwrap();
-        }
+        let tree = CaseTree::short_reference();
         let m1 = "[[parameter]]\npath = \"pantograph.masses[0]\"\nname = \"m1\"\nrange_pct = 20\n";
         CampaignSpec {
             case_toml: tree.to_toml_string(),
@@ -747,17 +740,16 @@ mod tests {
         }
     }
 
-    /// Unset, the cancel flag changes nothing, bit for bit; set before the call, the campaign
-    /// returns `StudyError::Cancelled` (not an input error) before its first simulation.
+    /// Set before the call, the campaign returns `StudyError::Cancelled` (not an input error)
+    /// before its first simulation. (That an unset flag changes nothing is the solver's test,
+    /// `a_cancelled_run_stops_at_the_first_check`, and the objective's: `run` is this function
+    /// with an unset flag, so comparing the two could not fail.)
     #[test]
-    fn a_cancelled_campaign_stops_before_simulating_and_an_unset_flag_changes_nothing() {
+    fn a_cancelled_campaign_stops_before_simulating() {
         let spec = small_spec();
-        let json = |r: &OptimisationResult| serde_json::to_string(r).unwrap();
         let started = std::time::Instant::now();
-        let plain = run(&spec, &NoProgress).unwrap();
+        run(&spec, &NoProgress).unwrap();
         let whole = started.elapsed();
-        let unset = run_cancellable(&spec, &NoProgress, &AtomicBool::new(false));
-        assert_eq!(json(&unset.unwrap()), json(&plain));
         let started = std::time::Instant::now();
         let err = run_cancellable(&spec, &NoProgress, &AtomicBool::new(true)).unwrap_err();
         let cancelled = started.elapsed();

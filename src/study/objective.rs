@@ -108,20 +108,14 @@ mod tests {
     use super::*;
 
     fn objective() -> SimulationObjective<'static> {
-        let mut tree = CaseTree::reference();
-        for s in [
-            "line.n_spans=8",
-            "evaluation.first_span=3",
-            "evaluation.last_span=6",
-        ] {
-            tree.set_assignment(s).unwrap();
-        }
+        let tree = CaseTree::short_reference();
         let space = Space::builtin("paper5", &tree).unwrap();
         SimulationObjective::new(tree, space, vec![(90.0, 1.0), (120.0, 2.0)], Quantity::Std)
     }
 
-    /// Unset, a cancellable objective's value is the plain one's, bit for bit; set, an
-    /// evaluation fails without simulating and the objective says it was cancelled.
+    /// Unset, a cancellable objective's value is the weighted mean of runs without a flag
+    /// ([`simulation::run`]), bit for bit; set, an evaluation fails without simulating and the
+    /// objective says it was cancelled.
     #[test]
     fn a_cancelled_objective_fails_before_simulating() {
         let plain = objective();
@@ -130,9 +124,11 @@ mod tests {
             .iter()
             .map(|(lo, hi)| 0.3 * lo + 0.7 * hi)
             .collect();
+        let case = plain.space.case(&plain.tree, &x).unwrap();
+        let std = |v: f64| simulation::run(&case, v).unwrap().summary.statistics.std;
+        let value = (1.0 * std(90.0) + 2.0 * std(120.0)) / 3.0;
         let unset = AtomicBool::new(false);
         let cancellable = objective().cancellable(&unset);
-        let value = plain.evaluate(&x).unwrap();
         assert_eq!(cancellable.evaluate(&x).unwrap().to_bits(), value.to_bits());
         assert!(!cancellable.cancelled());
         assert_eq!(cancellable.simulations(), 2);
