@@ -243,8 +243,7 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
         }))
         .bench_local(|| match lanes {
             "alone" => {
-                one.predict_into(&s.gravity_load, &mut x);
-                one.solve_in_place(&mut x);
+                one.predict_and_solve(&s.gravity_load, &mut x);
                 one.advance(&x);
             }
             _ => {

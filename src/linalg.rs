@@ -305,29 +305,43 @@ impl BandPairOperator {
         y: &mut [f64],
     ) -> std::ops::Range<usize> {
         const LANES: usize = BLOCK_ROWS;
-        let w = self.bandwidth;
-        let start = w;
+        let start = self.bandwidth;
         // One block's values are contiguous (`blocked`): the pass reads one stream instead of
         // one per diagonal (28 for the beam), which the prefetcher follows.
         let chunks = self.blocked.chunks_exact(W * 2 * LANES);
         let full = chunks.len();
         for (block, values) in chunks.enumerate() {
             let i = start + block * LANES;
-            let mut acc = [0.0; LANES];
-            for d in 0..W {
-                let a: &[f64; LANES] = values[2 * d * LANES..][..LANES].try_into().expect("block");
-                let b: &[f64; LANES] = values[(2 * d + 1) * LANES..][..LANES]
-                    .try_into()
-                    .expect("block");
-                let xs: &[f64; LANES] = x[i + d - w..][..LANES].try_into().expect("block");
-                let zs: &[f64; LANES] = z[i + d - w..][..LANES].try_into().expect("block");
-                for k in 0..LANES {
-                    acc[k] = product_term(Scalar, acc[k], (a[k], xs[k]), (b[k], zs[k]));
-                }
-            }
-            y[i..i + LANES].copy_from_slice(&acc);
+            y[i..i + LANES].copy_from_slice(&self.block::<W>(values, i, x, z));
         }
         start..start + full * LANES
+    }
+
+    /// Rows `i..i + BLOCK_ROWS` of `A x + B z` from one block of `blocked` (`values`), the
+    /// accumulators in registers.
+    #[inline(always)]
+    fn block<const W: usize>(
+        &self,
+        values: &[f64],
+        i: usize,
+        x: &[f64],
+        z: &[f64],
+    ) -> [f64; BLOCK_ROWS] {
+        const LANES: usize = BLOCK_ROWS;
+        let w = self.bandwidth;
+        let mut acc = [0.0; LANES];
+        for d in 0..W {
+            let a: &[f64; LANES] = values[2 * d * LANES..][..LANES].try_into().expect("block");
+            let b: &[f64; LANES] = values[(2 * d + 1) * LANES..][..LANES]
+                .try_into()
+                .expect("block");
+            let xs: &[f64; LANES] = x[i + d - w..][..LANES].try_into().expect("block");
+            let zs: &[f64; LANES] = z[i + d - w..][..LANES].try_into().expect("block");
+            for k in 0..LANES {
+                acc[k] = product_term(Scalar, acc[k], (a[k], xs[k]), (b[k], zs[k]));
+            }
+        }
+        acc
     }
 }
 
@@ -528,6 +542,120 @@ impl BandLdlt {
         std::array::from_fn(|r| start[r]..end[r])
     }
 
+    /// `x ← (L D Lᵀ)⁻¹ (A p + B q + load)` for the pair `A`, `B` of `product`: bit for bit
+    /// [`BandPairOperator::mul_into`], `x += load` and [`Self::solve_in_place`] (the same
+    /// operations in the same order), in fewer passes. Allocates nothing.
+    ///
+    /// Why: the forward substitution is a chain of dependent operations, one fused
+    /// multiply-subtract per row (4 cycles), that leaves the vector units idle, while the
+    /// product is independent vector work. Here the product is made block by block (8 rows)
+    /// just before the chain reaches the block, so the processor runs the two side by side
+    /// instead of one pass after the other. Measured on the reference rail (602 unknowns,
+    /// session 17's AMD Zen 5): the product and the solve 2.42 µs one after the other, 1.98 µs
+    /// here in AVX code, 1.76 µs in AVX-512 code (a block of 8 rows in one register), against
+    /// 1.44 µs for the solve alone. Whether it pays depends on the processor:
+    /// [`fused_product_and_solve_pays`].
+    pub fn product_and_solve(
+        &self,
+        product: &BandPairOperator,
+        p: &[f64],
+        q: &[f64],
+        load: &[f64],
+        x: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() && std::arch::is_x86_feature_detected!("avx512f") {
+            #[target_feature(enable = "avx512f,avx,fma")]
+            fn with_avx512(
+                this: &BandLdlt,
+                product: &BandPairOperator,
+                (p, q, load): (&[f64], &[f64], &[f64]),
+                x: &mut [f64],
+            ) {
+                this.product_and_solve_with(product, p, q, load, x);
+            }
+            // SAFETY: the processor has AVX-512F, AVX and FMA.
+            return unsafe { with_avx512(self, product, (p, q, load), x) };
+        }
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(
+                this: &BandLdlt,
+                product: &BandPairOperator,
+                (p, q, load): (&[f64], &[f64], &[f64]),
+                x: &mut [f64],
+            ) {
+                this.product_and_solve_with(product, p, q, load, x);
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self, product, (p, q, load), x) };
+        }
+        self.product_and_solve_with(product, p, q, load, x);
+    }
+
+    /// [`Self::product_and_solve`]'s body, inlined like [`Self::mul_into_with`].
+    #[inline(always)]
+    pub(crate) fn product_and_solve_with(
+        &self,
+        product: &BandPairOperator,
+        p: &[f64],
+        q: &[f64],
+        load: &[f64],
+        x: &mut [f64],
+    ) {
+        const B: usize = 3;
+        let n = self.size;
+        assert!(
+            product.size == n && p.len() == n && q.len() == n && load.len() == n && x.len() == n
+        );
+        if self.bandwidth != B || product.bandwidth != B || n <= 2 * B {
+            product.mul_into_with(p, q, x);
+            for (x, f) in x.iter_mut().zip(load) {
+                *x += f;
+            }
+            return self.solve_many_with([x]);
+        }
+        let add_load = |x: &mut [f64], rows: std::ops::Range<usize>| {
+            for (x, f) in x[rows.clone()].iter_mut().zip(&load[rows]) {
+                *x += f;
+            }
+        };
+        // The first rows as `substitute` does them (the band leaves the matrix).
+        product.rows(0..B, p, q, x);
+        add_load(x, 0..B);
+        self.forward_rows(0..B, &mut [&mut *x]);
+        let mut w: [f64; B] = x[..B].try_into().expect("rows");
+        // One row of `substitute`'s unrolled forward sweep.
+        let chain = |i: usize, x: &mut [f64], w: &mut [f64; B]| {
+            let l: &[f64; B] = self.lower[i * B..(i + 1) * B].try_into().expect("row of L");
+            let s = mul_sub(mul_sub(mul_sub(x[i], l[0], w[0]), l[1], w[1]), l[2], w[2]);
+            x[i] = s;
+            *w = [w[1], w[2], s];
+        };
+        let blocks = product.blocked.chunks_exact(2 * (2 * B + 1) * BLOCK_ROWS);
+        let done = B + blocks.len() * BLOCK_ROWS;
+        for (k, values) in blocks.enumerate() {
+            let i = B + k * BLOCK_ROWS;
+            let sums = product.block::<{ 2 * B + 1 }>(values, i, p, q);
+            let f: &[f64; BLOCK_ROWS] = load[i..i + BLOCK_ROWS].try_into().expect("block");
+            for (r, x) in x[i..i + BLOCK_ROWS].iter_mut().enumerate() {
+                *x = sums[r] + f[r];
+            }
+            for r in i..i + BLOCK_ROWS {
+                chain(r, x, &mut w);
+            }
+        }
+        product.rows(done..n, p, q, x);
+        add_load(x, done..n);
+        for r in done..n {
+            chain(r, x, &mut w);
+        }
+        let mut vs = [x];
+        self.scale(&mut vs);
+        self.backward_unrolled::<B, 1>(&mut vs);
+    }
+
     fn solve_many<const R: usize>(&self, vs: [&mut [f64]; R]) {
         assert!(vs.iter().all(|v| v.len() == self.size));
         #[cfg(target_arch = "x86_64")]
@@ -633,7 +761,16 @@ impl BandLdlt {
             }
         }
         self.scale(vs);
+        self.backward_unrolled::<B, R>(vs);
+    }
+
+    /// The backward sweep of [`Self::substitute`] (`n > 2 B`): the last `B` rows with the
+    /// general loop, the others unrolled, the newest value last.
+    #[inline(always)]
+    fn backward_unrolled<const B: usize, const R: usize>(&self, vs: &mut [&mut [f64]; R]) {
+        let n = self.size;
         self.backward_rows((n - B..n).rev(), vs);
+        let mut window = [[0.0; B]; R];
         for (w, v) in window.iter_mut().zip(vs.iter()) {
             w.copy_from_slice(&v[n - B..]);
         }
@@ -654,6 +791,66 @@ impl BandLdlt {
             }
         }
     }
+}
+
+/// Whether [`BandLdlt::product_and_solve`] (the product made alongside the forward
+/// substitution) is faster on this processor than [`BandPairOperator::mul_into`] and
+/// [`BandLdlt::solve_in_place`] one after the other: measured once per process, on a band
+/// system of the reference rail's size, in about a millisecond.
+///
+/// Why measured, not assumed: the fused pass pays only when the processor keeps the product's
+/// vector work in flight beside the substitution chain. On session 17's AMD Zen 5 it made a
+/// run at 120 km/h a fifth faster; sessions 8 and 10 found similar fusions no faster, or
+/// slower, on their processors (README, Performance). Both ways give the same bits, so the
+/// choice changes the speed only.
+pub fn fused_product_and_solve_pays() -> bool {
+    static PAYS: std::sync::LazyLock<bool> = std::sync::LazyLock::new(|| {
+        // 602 unknowns of half-bandwidth 3, diagonally dominant like the effective matrix.
+        let n = 602;
+        let band = |diagonal: f64| {
+            let mut a = BandMatrix::zeros(n, 3);
+            for i in 0..n {
+                a.add(i, i, diagonal);
+                for d in 1..=3.min(i) {
+                    a.add(i, i - d, 0.5 / d as f64);
+                }
+            }
+            a
+        };
+        let (a, b) = (band(4.0), band(3.0));
+        let Ok(factor) = band(8.0).factorize() else {
+            return false;
+        };
+        let product = BandPairOperator::new(&a, &b);
+        let input = |k: f64| (0..n).map(|i| (i as f64 * k).sin()).collect::<Vec<f64>>();
+        let (p, q, load) = (input(0.37), input(0.11), input(0.05));
+        let mut x = vec![0.0; n];
+        let mut time = |fused: bool| {
+            let start = std::time::Instant::now();
+            for _ in 0..40 {
+                if fused {
+                    factor.product_and_solve(&product, &p, &q, &load, &mut x);
+                } else {
+                    product.mul_into(&p, &q, &mut x);
+                    for (x, f) in x.iter_mut().zip(&load) {
+                        *x += f;
+                    }
+                    factor.solve_in_place(&mut x);
+                }
+                std::hint::black_box(&mut x);
+            }
+            start.elapsed()
+        };
+        // The fastest of 5 alternating rounds of each, so that a pause of the process or a
+        // change of clock does not decide.
+        let (mut fused, mut apart) = (std::time::Duration::MAX, std::time::Duration::MAX);
+        for _ in 0..5 {
+            fused = fused.min(time(true));
+            apart = apart.min(time(false));
+        }
+        fused < apart
+    });
+    *PAYS
 }
 
 /// Runs advanced together by [`LaneBand`]: eight, one 512-bit vector of `f64` (two 256-bit
@@ -1347,6 +1544,38 @@ mod tests {
             operator.rows(0..n, &x, &z, &mut rows);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&blocks), bits(&rows));
+        }
+    }
+
+    proptest! {
+        /// The product made alongside the forward substitution gives the bits of the product,
+        /// the load and the solve one after the other, at every size (blocks of 8 rows, the
+        /// rows left over, the general path of other bandwidths and small matrices), dispatched
+        /// and as the x86-64 baseline compiles it.
+        #[test]
+        fn product_and_solve_gives_the_bits_of_product_then_solve(
+            n in 1usize..80, b in 0usize..5,
+            values in proptest::collection::vec(-10.0f64..10.0, 64),
+        ) {
+            let a = random_spd_band(n, b, &values);
+            let c = random_spd_band(n, b, &values[7..]);
+            let operator = BandPairOperator::new(&a, &c);
+            let f = random_spd_band(n, b, &values[3..]).factorize().unwrap();
+            let p: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let q: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+            let load: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).sin() - 0.5).collect();
+            let mut expect = vec![0.0; n];
+            operator.mul_into(&p, &q, &mut expect);
+            for (x, f) in expect.iter_mut().zip(&load) {
+                *x += f;
+            }
+            f.solve_in_place(&mut expect);
+            let (mut fused, mut baseline) = (vec![7.0; n], vec![7.0; n]);
+            f.product_and_solve(&operator, &p, &q, &load, &mut fused);
+            f.product_and_solve_with(&operator, &p, &q, &load, &mut baseline);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&fused), bits(&expect));
+            prop_assert_eq!(bits(&baseline), bits(&expect));
         }
     }
 

@@ -11,8 +11,9 @@
 //! 3. the contact force `f` from the condensed penalty law, then `u = u* + f s`, `z = z* − f K̂ₚ⁻¹e₁`.
 //!
 //! The cost per step is one full band solve of the rail, one fused band product `M p + C q`
-//! for the predictor, and a pass of 4 multiply-adds over the rows of `s`; the pantograph's
-//! ≤ 4 DOFs are negligible.
+//! for the predictor (made beside the solve's forward substitution where that is faster,
+//! [`NewmarkSystem::predict_and_solve`]), and a pass of 4 multiply-adds over the rows of `s`;
+//! the pantograph's ≤ 4 DOFs are negligible.
 //! A study runs 8 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
 //! product, solve and corrector are one interleaved pass, each lane bit for bit its run alone,
 //! while steps 1–3 of each train (a `Train`) are the same code as a single run's.
@@ -392,8 +393,7 @@ impl Interaction {
                     time_s: step as f64 * settings.time_step(),
                 });
             }
-            rail.predict_into(gravity, &mut rail_free);
-            rail.solve_in_place(&mut rail_free);
+            rail.predict_and_solve(gravity, &mut rail_free);
             train.step(step, &rail, &mut rail_free, (1, 0))?;
             rail.advance(&rail_free);
         }
@@ -642,8 +642,7 @@ impl<'a> Train<'a> {
             let (interpolation, interior) = this.rail.point(x);
             (positions[k], at[k], interiors[k]) = (x, interpolation, interior);
             u.rail_unit.update(rail, &interpolation);
-            u.pan.predict_into(&u.pan_load, &mut u.pan_free);
-            u.pan.solve_in_place(&mut u.pan_free);
+            u.pan.predict_and_solve(&u.pan_load, &mut u.pan_free);
         }
         // The contact surface under each pantograph: rail + irregularity (referenced to
         // its start point).

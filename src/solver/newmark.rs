@@ -15,6 +15,7 @@
 
 use super::SolveError;
 use crate::assembly::Structure;
+use crate::linalg::fused_product_and_solve_pays;
 #[cfg(target_arch = "x86_64")]
 use crate::linalg::has_fma;
 #[cfg(target_arch = "x86_64")]
@@ -167,6 +168,54 @@ impl<'s> NewmarkSystem<'s> {
     /// the processor has them (see [`has_fma`]).
     #[inline(always)]
     fn predict_into_with(&mut self, load: &[f64], rhs: &mut [f64]) {
+        self.product_inputs();
+        // The product's own body, inlined here: compiled with the caller's instructions.
+        self.inertia_and_damping
+            .mul_into_with(&self.mass_part, &self.damping_part, rhs);
+        for (r, f) in rhs.iter_mut().zip(load) {
+            *r += f;
+        }
+    }
+
+    /// `x ← K̂⁻¹ r̂`: bit for bit [`Self::predict_into`] then [`Self::solve_in_place`], with the
+    /// product made alongside the forward substitution ([`BandLdlt::product_and_solve`]) where
+    /// that is faster on this processor ([`fused_product_and_solve_pays`]). Allocates nothing.
+    pub fn predict_and_solve(&mut self, load: &[f64], x: &mut [f64]) {
+        if fused_product_and_solve_pays() {
+            self.fused_predict_and_solve(load, x);
+        } else {
+            self.predict_into(load, x);
+            self.solve_in_place(x);
+        }
+    }
+
+    /// [`Self::predict_and_solve`] by [`BandLdlt::product_and_solve`].
+    fn fused_predict_and_solve(&mut self, load: &[f64], x: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(this: &mut NewmarkSystem<'_>) {
+                this.product_inputs();
+            }
+            // SAFETY: the processor has AVX and FMA.
+            unsafe { with_fma(self) };
+        } else {
+            self.product_inputs();
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.product_inputs();
+        self.effective.product_and_solve(
+            &self.inertia_and_damping,
+            &self.mass_part,
+            &self.damping_part,
+            load,
+            x,
+        );
+    }
+
+    /// `mass_part`, `damping_part` ← the inputs of the product with `M` and `C`.
+    #[inline(always)]
+    fn product_inputs(&mut self) {
         let c = self.coefficients;
         // Iterators, not indices: no bounds checks, so the loop vectorises.
         let state = self
@@ -181,12 +230,6 @@ impl<'s> NewmarkSystem<'s> {
             .zip(state)
         {
             (*mp, *dp) = product_inputs(Scalar, c, u, v, a);
-        }
-        // The product's own body, inlined here: compiled with the caller's instructions.
-        self.inertia_and_damping
-            .mul_into_with(&self.mass_part, &self.damping_part, rhs);
-        for (r, f) in rhs.iter_mut().zip(load) {
-            *r += f;
         }
     }
 
@@ -322,12 +365,18 @@ impl NewmarkLanes {
     /// With AVX only the 8-lane step was 18.6 µs before the fused
     /// operations (session 5; not measured since, the bench takes the fastest kernel), about
     /// 15 µs scaled by the same saving: from 5 runs.
+    /// Where the single run's fused step pays ([`fused_product_and_solve_pays`]), a run alone
+    /// is about a fifth faster, and lock-step pays from one run more: measured in session 17
+    /// (AMD Zen 5, AVX-512, the same cases), 4 runs 179–181 ms one by one against 194–196 ms
+    /// in lock-step, 5 runs 214–220 against 195–196 ms. From 6 with AVX only (estimated the
+    /// same way).
     pub fn pays_for(runs: usize) -> bool {
+        let fused = usize::from(fused_product_and_solve_pays());
         #[cfg(target_arch = "x86_64")]
         if Avx512::detect().is_some() {
-            return runs >= 4;
+            return runs >= 4 + fused;
         }
-        runs >= 5
+        runs >= 5 + fused
     }
 
     /// The first step from the current state: [`NewmarkSystem::predict_into`] then
@@ -491,20 +540,32 @@ mod tests {
         let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
         let load: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
         let mut dispatched = NewmarkSystem::at_rest(s, settings, u0.clone()).unwrap();
-        let mut baseline = NewmarkSystem::at_rest(s, settings, u0).unwrap();
-        let (mut x, mut y) = (vec![0.0; n], vec![0.0; n]);
+        let mut baseline = NewmarkSystem::at_rest(s, settings, u0.clone()).unwrap();
+        // The fused step (AVX-512 code where the processor has it), which the single run uses
+        // where it is faster.
+        let mut fused = NewmarkSystem::at_rest(s, settings, u0).unwrap();
+        let (mut x, mut y, mut z) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for step in 0..10 {
             dispatched.predict_into(&load, &mut x);
             dispatched.solve_in_place(&mut x);
             baseline.predict_into_with(&load, &mut y);
             baseline.effective.solve_many_with([&mut y[..]]);
+            fused.fused_predict_and_solve(&load, &mut z);
             assert_eq!(bits(&x), bits(&y), "step {step}");
+            assert_eq!(bits(&z), bits(&y), "step {step}");
+            // A contact-like correction, so that the state is not the free response.
+            for v in [&mut x, &mut y, &mut z] {
+                v[n / 2] += 1e-4 * (step as f64 + 1.0);
+            }
             dispatched.advance(&x);
             baseline.advance_with(&y);
+            fused.advance(&z);
         }
-        assert_eq!(bits(&dispatched.velocity), bits(&baseline.velocity));
-        assert_eq!(bits(&dispatched.acceleration), bits(&baseline.acceleration));
+        for system in [&dispatched, &fused] {
+            assert_eq!(bits(&system.velocity), bits(&baseline.velocity));
+            assert_eq!(bits(&system.acceleration), bits(&baseline.acceleration));
+        }
     }
 
     /// The full solve of the reference rail's effective matrix (602 unknowns, not diagonally
