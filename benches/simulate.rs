@@ -209,8 +209,11 @@ fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
 /// The rail's step for the known loads (predictor, band product, full solve), per run-step:
 /// one system alone against `LANES` in lock-step (`NewmarkLanes`), on the reference rail:
 /// `distinct_rails`, each lane its own rail (ρA differing by 0.1 % per lane, as the samples
-/// of a study differ), and `one_rail`, all lanes the same rail (stored once).
-#[divan::bench(args = ["alone", "distinct_rails", "one_rail"])]
+/// of a study differ), and `one_rail`, all lanes the same rail (stored once). `alone` is the
+/// single run's step as it runs (`predict_and_solve`: fused where that is faster on this
+/// processor), `alone_apart` the product then the solve, so that the two can be compared on
+/// any machine.
+#[divan::bench(args = ["alone", "alone_apart", "distinct_rails", "one_rail"])]
 fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
     use rocs::linalg::{LaneVector, LANES};
     use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
@@ -231,19 +234,24 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
         .collect();
     let mut one = systems[0].clone();
     let mut group = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
-    assert!(lanes == "alone" || group.is_shared() == (lanes == "one_rail"));
+    assert!(lanes.starts_with("alone") || group.is_shared() == (lanes == "one_rail"));
     let load: Vec<LaneVector> = (s.gravity_load.iter())
         .map(|&g| LaneVector::splat(g))
         .collect();
     let (mut x, mut xs) = (vec![0.0; n], vec![LaneVector::ZERO; n]);
     bencher
         .counter(divan::counter::ItemsCount::new(match lanes {
-            "alone" => 1,
+            "alone" | "alone_apart" => 1,
             _ => LANES,
         }))
         .bench_local(|| match lanes {
             "alone" => {
                 one.predict_and_solve(&s.gravity_load, &mut x);
+                one.advance(&x);
+            }
+            "alone_apart" => {
+                one.predict_into(&s.gravity_load, &mut x);
+                one.solve_in_place(&mut x);
                 one.advance(&x);
             }
             _ => {
