@@ -1470,6 +1470,19 @@ mod tests {
         a
     }
 
+    /// Two band matrices for a [`BandPairOperator`] and two smooth vectors to multiply.
+    fn random_pair_and_inputs(
+        n: usize,
+        b: usize,
+        values: &[f64],
+    ) -> (BandMatrix, BandMatrix, Vec<f64>, Vec<f64>) {
+        let a = random_spd_band(n, b, values);
+        let c = random_spd_band(n, b, &values[7..]);
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        (a, c, x, z)
+    }
+
     proptest! {
         #[test]
         fn band_solve_has_small_residual(
@@ -1511,10 +1524,7 @@ mod tests {
             n in 1usize..30, b in 0usize..5,
             values in proptest::collection::vec(-10.0f64..10.0, 64),
         ) {
-            let a = random_spd_band(n, b, &values);
-            let c = random_spd_band(n, b, &values[7..]);
-            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-            let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+            let (a, c, x, z) = random_pair_and_inputs(n, b, &values);
             let mut expect = vec![0.0; n];
             a.mul_add_into(&x, &mut expect);
             c.mul_add_into(&z, &mut expect);
@@ -1534,10 +1544,7 @@ mod tests {
             n in 1usize..60, b in prop_oneof![Just(1usize), Just(3usize)],
             values in proptest::collection::vec(-10.0f64..10.0, 64),
         ) {
-            let a = random_spd_band(n, b, &values);
-            let c = random_spd_band(n, b, &values[7..]);
-            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-            let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+            let (a, c, x, z) = random_pair_and_inputs(n, b, &values);
             let operator = BandPairOperator::new(&a, &c);
             let (mut blocks, mut rows) = (vec![0.0; n], vec![0.0; n]);
             operator.mul_into(&x, &z, &mut blocks);
@@ -1557,12 +1564,9 @@ mod tests {
             n in 1usize..80, b in 0usize..5,
             values in proptest::collection::vec(-10.0f64..10.0, 64),
         ) {
-            let a = random_spd_band(n, b, &values);
-            let c = random_spd_band(n, b, &values[7..]);
+            let (a, c, p, q) = random_pair_and_inputs(n, b, &values);
             let operator = BandPairOperator::new(&a, &c);
             let f = random_spd_band(n, b, &values[3..]).factorize().unwrap();
-            let p: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-            let q: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
             let load: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).sin() - 0.5).collect();
             let mut expect = vec![0.0; n];
             operator.mul_into(&p, &q, &mut expect);
