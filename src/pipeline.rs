@@ -119,6 +119,9 @@ pub struct StageRecord {
     pub wall_s: f64,
     /// The equivalent command.
     pub command: String,
+    /// The rocs version that made it (empty in records written before it was kept).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub rocs_version: String,
 }
 
 /// The stages in order.
@@ -235,7 +238,21 @@ fn read_markers(path: &Path) -> BTreeMap<String, StageRecord> {
 /// Refuses a folder that holds another reproduction's stages or journals.
 fn check_folder(r: &Reproduction, s: &Specs) -> Result<(), PipelineError> {
     let markers_path = r.dir.join("stages.json");
+    let this_version = env!("CARGO_PKG_VERSION");
+    let other_version =
+        |path: PathBuf, what: String, version: &str| PipelineError::OtherReproduction {
+            path,
+            message: format!(
+                "{what} was made by rocs {version} and this is rocs {this_version}: nothing was \
+                 run; a reproduction's stages must come from one version (results can change \
+                 between versions), so reproduce into another output directory"
+            ),
+        };
     for (name, record) in read_markers(&markers_path) {
+        if !record.rocs_version.is_empty() && record.rocs_version != this_version {
+            let what = format!("stage `{name}` there");
+            return Err(other_version(markers_path, what, &record.rocs_version));
+        }
         if let Some(key) = s.keys.get(name.as_str()) {
             if *key != record.key {
                 return Err(PipelineError::OtherReproduction {
@@ -262,6 +279,10 @@ fn check_folder(r: &Reproduction, s: &Specs) -> Result<(), PipelineError> {
         let header = batch::inspect(&journal)
             .map_err(|source| PipelineError::Study { stage, source })?
             .header;
+        if header.rocs_version != this_version {
+            let what = format!("the {stage} journal there");
+            return Err(other_version(journal, what, &header.rocs_version));
+        }
         if header.fingerprint != batch::fingerprint(&study.spec_json()) {
             return Err(PipelineError::OtherReproduction {
                 path: journal,
@@ -434,6 +455,7 @@ pub fn run(r: &Reproduction, progress: &dyn Progress) -> Result<PathBuf, Pipelin
                 key: s.keys[name].clone(),
                 wall_s: wall,
                 command: s.commands[name].clone(),
+                rocs_version: env!("CARGO_PKG_VERSION").into(),
             },
         );
         output::write_json(&markers_path, &markers)?;

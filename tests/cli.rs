@@ -451,6 +451,34 @@ fn reproduce_into_a_folder_of_another_case_is_refused_before_any_stage() {
 }
 
 #[test]
+fn reproduce_into_a_folder_of_another_rocs_version_is_refused_before_any_stage() {
+    // A finished stage, and a study journal left by an interrupted stage, each from another
+    // version: neither is reused or resumed, and nothing runs.
+    let marker =
+        r#"{"modes": {"key": "0", "wall_s": 1.0, "command": "modes", "rocs_version": "0.0.1"}}"#;
+    let journal = "{\"rocs_journal\":2,\"rocs_version\":\"0.0.1\",\"fingerprint\":\"0\",\
+                   \"jobs\":1,\"shard\":null,\"spec\":{}}\n";
+    for (name, file, text) in [
+        ("stage", "V/stages.json", marker),
+        ("journal", "V/sweep/journal.jsonl", journal),
+    ] {
+        let dir = scratch(&format!("reproduce_other_version_{name}"));
+        std::fs::create_dir_all(dir.join("V/sweep")).unwrap();
+        std::fs::write(dir.join(file), text).unwrap();
+        let out = rocs(&["reproduce", "--quick", "--out", "V"], &dir);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let this = env!("CARGO_PKG_VERSION");
+        assert!(
+            stderr.contains(&format!("made by rocs 0.0.1 and this is rocs {this}")),
+            "{name}: {stderr}"
+        );
+        assert!(!dir.join("V/simulate").exists(), "{name}: no stage ran");
+        assert_eq!(std::fs::read_to_string(dir.join(file)).unwrap(), text);
+    }
+}
+
+#[test]
 fn reproduce_refuses_a_folder_or_file_in_the_way_before_any_stage() {
     // The report is written last, after every stage: a folder in its way must be found first.
     for (name, in_the_way, is_folder) in [

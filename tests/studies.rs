@@ -89,6 +89,21 @@ fn shards_merged_give_the_same_results_as_one_run() {
             "{f}"
         );
     }
+    // Shards of another rocs version are refused.
+    let shard = dir.join("s2/journal-shard-2-of-3.jsonl");
+    let text = read(shard.clone());
+    let this = format!("\"rocs_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    std::fs::write(
+        &shard,
+        text.replacen(&this, "\"rocs_version\":\"0.0.1\"", 1),
+    )
+    .unwrap();
+    let versions = rocs(&["merge", "--out", "versions", "s0", "s1", "s2"], &dir);
+    assert_eq!(versions.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&versions.stderr);
+    assert!(stderr.contains("was written by rocs 0.0.1"), "{stderr}");
+    assert!(!dir.join("versions").exists());
+    std::fs::write(&shard, text).unwrap();
     // Shards of another study are refused.
     ok(sensitivity(
         &dir,
@@ -204,6 +219,28 @@ fn torn_last_line_is_cut_but_corrupt_or_foreign_journals_are_refused_untouched()
     assert!(stderr.matches("the whole study").count() == 2, "{stderr}");
     assert!(!stderr.contains("None"), "{stderr}");
     assert_eq!(read(journal.clone()), text);
+
+    // A journal started by another rocs version: refused, file unchanged (a version may
+    // change results, and the fingerprint hashes the specification only).
+    let this = format!("\"rocs_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    assert!(
+        text.lines().next().unwrap().contains(&this),
+        "{}",
+        &text[..200]
+    );
+    let older = text.replacen(&this, "\"rocs_version\":\"0.0.1\"", 1);
+    std::fs::write(&journal, &older).unwrap();
+    let out = sensitivity(&dir, "a", &["--resume"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "was started by rocs 0.0.1 and this is rocs {}",
+            env!("CARGO_PKG_VERSION")
+        )),
+        "{stderr}"
+    );
+    assert_eq!(read(journal.clone()), older);
 
     // Not a journal at all.
     std::fs::write(&journal, "time_s,force_N\n").unwrap();

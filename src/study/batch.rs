@@ -123,6 +123,11 @@ pub struct JobRecord {
     pub error: Option<String>,
 }
 
+/// Why journals of two rocs versions are not combined: a version may change results (even
+/// at the level of rounding), and a study's outputs must come from one model. The fingerprint
+/// does not see it: it hashes the specification, not the code.
+const ONE_VERSION: &str = "results of two rocs versions are not combined into one study";
+
 /// FNV-1a 64 of the canonical JSON of a specification.
 pub fn fingerprint(spec: &serde_json::Value) -> String {
     let text = serde_json::to_string(spec).expect("JSON serialises");
@@ -638,6 +643,17 @@ where
                 ),
             ));
         }
+        if old.header.rocs_version != header.rocs_version {
+            return Err(journal_error(
+                &path,
+                format!(
+                    "was started by rocs {} and this is rocs {}: {ONE_VERSION}. Finish it with \
+                     rocs {}, or run it with this version into another --out; it was left \
+                     untouched",
+                    old.header.rocs_version, header.rocs_version, old.header.rocs_version
+                ),
+            ));
+        }
         let file = std::fs::OpenOptions::new()
             .write(true)
             .open(&path)
@@ -788,6 +804,18 @@ pub fn join(inputs: &[PathBuf]) -> Result<Joined, StudyError> {
                 spec_differences(&j.header.spec, &first.spec)
             )));
         }
+    }
+    if let Some((f, j)) =
+        (files.iter().zip(&journals)).find(|(_, j)| j.header.rocs_version != first.rocs_version)
+    {
+        return Err(StudyError::Merge(format!(
+            "{} was written by rocs {} and {} by rocs {}: {ONE_VERSION}; run the shards with \
+             one version",
+            f.display(),
+            j.header.rocs_version,
+            files[0].display(),
+            first.rocs_version
+        )));
     }
     let mut by_job: Vec<Option<JobRecord>> = vec![None; first.jobs];
     for (f, j) in files.iter().zip(&journals) {
