@@ -138,6 +138,30 @@ call = lambda: rocs.optimise("paper5", [40], method="all", threads=2)
 
 WAIT = {"optimise": 8.0}
 
+# The same calls with a tenth of the work (a tenth of the runs, or ten times the step), timed
+# to completion: times ten, each must outlast the wait plus twice its bound. Otherwise a call
+# that ignored Ctrl-C could end by itself within the bound and pass. (The optimisers' work does
+# not scale so simply; their wait of 8 s is a quarter of the 30 s they take.)
+TENTH_CALLS = {
+    "simulate_many": LONG_CALLS["simulate_many"].replace("* 2000", "* 200"),
+    "simulate": LONG_CALLS["simulate"].replace("1e-5", "1e-4"),
+    "check_discretisation": LONG_CALLS["check_discretisation"].replace("1e-5", "1e-4"),
+}
+BOUND = {"simulate_many": 5.0, "simulate": 2.0, "check_discretisation": 2.0, "optimise": 2.0}
+
+
+@pytest.mark.parametrize("name", TENTH_CALLS)
+def test_the_long_calls_outlast_the_wait_before_ctrl_c(name):
+    assert TENTH_CALLS[name] != LONG_CALLS[name]
+    program = INTERRUPTIBLE.replace("CALL", TENTH_CALLS[name])
+    out = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    finished = [line for line in out.splitlines() if line.startswith("finished")]
+    assert finished, out
+    whole = 10.0 * float(finished[0].split()[1])
+    print(f"{name}: about {whole:.1f} s uninterrupted")
+    assert whole > WAIT.get(name, 2.0) + 2.0 * BOUND[name], whole
+
 
 @pytest.mark.parametrize("name", LONG_CALLS)
 def test_ctrl_c_stops_a_long_call(name):
@@ -158,6 +182,5 @@ def test_ctrl_c_stops_a_long_call(name):
     # simulate, check_discretisation: the solver stops within a few hundred steps, milliseconds.
     # optimise: the runs in flight stop so, the optimisers after their batch in progress (a
     # surrogate iteration, tens of milliseconds).
-    bound = {"simulate_many": 5.0, "simulate": 2.0, "check_discretisation": 2.0, "optimise": 2.0}
     print(f"{name}: stopped {stopped:.3f} s after SIGINT")
-    assert stopped < bound[name], stopped
+    assert stopped < BOUND[name], stopped
