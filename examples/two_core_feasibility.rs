@@ -53,18 +53,6 @@ mod measure {
     /// Rows per block of the product.
     const BLOCK: usize = 8;
 
-    /// Newmark's coefficients `a₀ … a₅` (Bathe's notation, as rocs's `NewmarkSettings`).
-    fn coefficients(dt: f64, g: f64, b: f64) -> [f64; 6] {
-        [
-            1.0 / (b * dt * dt),
-            g / (b * dt),
-            1.0 / (b * dt),
-            1.0 / (2.0 * b) - 1.0,
-            g / b - 1.0,
-            dt / 2.0 * (g / b - 2.0),
-        ]
-    }
-
     /// One half's local problem, in its own row order (the bottom half reversed): its own rows
     /// `0..len`, the separator `len..len + 3`, then the 3 rows of the other half next to the cut
     /// (the halo, read by the top half's product only). Arrays indexed by row are padded with
@@ -186,7 +174,9 @@ mod measure {
                 lt,
                 dinv: d.iter().map(|&d| 1.0 / d).collect(),
                 w,
-                coef: coefficients(dt, gamma, beta),
+                coef: NewmarkSettings::new(dt, gamma, beta)
+                    .expect("settings")
+                    .coefficients(),
                 dt,
                 gamma,
                 u: vec![0.0; padded],
@@ -417,7 +407,9 @@ mod measure {
     impl Split {
         fn new(s: &rocs::assembly::Structure, settings: (f64, f64, f64), cut: usize) -> Self {
             let n = s.mass.size();
-            let c = coefficients(settings.0, settings.1, settings.2);
+            let c = NewmarkSettings::new(settings.0, settings.1, settings.2)
+                .expect("settings")
+                .coefficients();
             let effective = s
                 .stiffness
                 .linear_combination(1.0, &s.mass, c[0])

@@ -77,7 +77,10 @@ impl NewmarkSettings {
         self.beta
     }
 
-    fn coefficients(&self) -> [f64; 6] {
+    /// Newmark's coefficients `a₀ … a₅` (Bathe's notation): `a₀ = 1/(βΔt²)`, `a₁ = γ/(βΔt)`,
+    /// `a₂ = 1/(βΔt)`, `a₃ = 1/(2β) − 1`, `a₄ = γ/β − 1`, `a₅ = Δt/2 (γ/β − 2)`; the effective
+    /// matrix is `K + a₀M + a₁C`.
+    pub fn coefficients(&self) -> [f64; 6] {
         let (dt, g, b) = (self.time_step, self.gamma, self.beta);
         [
             1.0 / (b * dt * dt),
