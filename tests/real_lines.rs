@@ -940,6 +940,49 @@ fn a_measured_profile_that_aliases_into_the_band_is_refused() {
     assert!(worn.build().is_ok());
 }
 
+/// Each pantograph reads a measured profile on its own grid: the last one from x = 0, each
+/// other one from its distance ahead of it. Here 50 µm spikes 4 mm wide sit 8 mm past every
+/// support (on a 10 µm long wave). At 120 km/h and 0.5 ms the grid from 0 passes 8 mm from
+/// them, and the case with one pantograph is accepted. A trailing pantograph 20.008 m behind
+/// puts the leading one on a grid through the spikes' tops (20 m is 1 200 steps), and that
+/// case is refused, naming the leading pantograph. 20 m behind, both grids miss.
+#[test]
+fn a_profile_that_aliases_on_one_pantographs_grid_only_is_refused() {
+    let dir = scratch("real_lines_aliasing_grids");
+    let rows: String = (0..=120_000usize)
+        .map(|i| {
+            let x = i as f64 * 0.002;
+            let spike = if i % 4000 == 4 { 5e-5 } else { 0.0 };
+            let h = spike + 1.5e-5 * (2.0 * PI * x / 37.0).sin();
+            format!("{x},{h:e}\n")
+        })
+        .collect();
+    std::fs::write(dir.join("spiked.csv"), format!("x_m,height_m\n{rows}")).unwrap();
+    let case = |trailing: &str| {
+        format!(
+            "[simulation]\nspeeds_kmh = [120]\n[irregularity]\nprofile = \"spiked.csv\"\n\
+             [pantograph]\ntrailing = [{trailing}]\n"
+        )
+    };
+    let build = |trailing: &str| {
+        std::fs::write(dir.join("case.toml"), case(trailing)).unwrap();
+        CaseTree::from_file(&dir.join("case.toml")).unwrap().build()
+    };
+    assert!(build("").is_ok());
+    assert!(build("{ distance = 20.0 }").is_ok());
+    assert!(build("{ distance = 20.008 }").is_err());
+    util::refused_in(
+        &dir,
+        &["simulate", "--case", "case.toml", "--out", "res"],
+        &[
+            "`irregularity.profile` = a profile with",
+            "at 120 km/h for the leading pantograph",
+            "aliases into the band as",
+            "resolves it",
+        ],
+    );
+}
+
 #[test]
 fn every_new_scalar_is_reachable_with_set() {
     let mut t = CaseTree::reference();

@@ -303,7 +303,10 @@ pub const PROFILE_ALIAS_FLOOR_M: f64 = 1e-7;
 /// Refuses a measured profile whose content shorter than two steps of travel aliases into the
 /// filter's band at speed `v` \[km/h\] with the step `step` \[s\] (docs/model.md,
 /// "Contact-surface irregularity"), naming the step that would resolve it if one of up to 64
-/// times shorter does.
+/// times shorter does. `starts` \[m\] are where the pantographs start (the leading one first):
+/// each reads the profile on its own grid, shifted by its start modulo the step of travel, and
+/// a feature shorter than a step can alias on one grid and not on another.
+#[allow(clippy::too_many_arguments)] // the case's numbers the check needs, named
 fn profile_aliasing_check(
     xs: &[f64],
     hs: &[f64],
@@ -312,23 +315,36 @@ fn profile_aliasing_check(
     step: f64,
     time_step: TimeStep,
     filter_cutoff: f64,
+    starts: &[f64],
 ) -> Result<(), CaseError> {
     let band_per_m = filter_cutoff / (v / 3.6);
-    let at = |dt: f64| real_line::profile_aliasing(xs, hs, length, v / 3.6 * dt, band_per_m);
+    let at = |dt: f64, start: f64| {
+        let step_m = v / 3.6 * dt;
+        real_line::profile_aliasing(xs, hs, length, step_m, band_per_m, start.rem_euclid(step_m))
+    };
     let too_much = |a: &real_line::ProfileAliasing| {
         a.aliased_m > PROFILE_ALIAS_FLOOR_M && a.aliased_m > PROFILE_ALIAS_RELATIVE * a.band_m
     };
-    let a = at(step);
-    if !too_much(&a) {
+    // The first pantograph whose grid shows too much (grids that fall on the same points are
+    // estimated once: the estimates are memoised by their start).
+    let Some((which, a)) = (starts.iter().enumerate())
+        .map(|(i, &start)| (i, at(step, start)))
+        .find(|(_, a)| too_much(a))
+    else {
         return Ok(());
-    }
+    };
+    let pantograph = match (which, starts.len()) {
+        (_, 1) => String::new(),
+        (0, _) => " for the leading pantograph".into(),
+        (i, _) => format!(" for pantograph.trailing[{}]", i - 1),
+    };
     let micrometres = |m: f64| match m > 0.0 {
         true => number(three_digits(1e6 * m, f64::round)),
         false => "0".into(),
     };
     let remedy = match (1..=6)
         .map(|k| step / f64::from(1u32 << k))
-        .find(|&dt| !too_much(&at(dt)))
+        .find(|&dt| starts.iter().all(|&start| !too_much(&at(dt, start))))
     {
         Some(dt) => format!("a time step of {} s resolves it", number(dt)),
         None => "no time step down to 1/64 of this one resolves it".into(),
@@ -336,7 +352,7 @@ fn profile_aliasing_check(
     Err(CaseError::range(
         "irregularity.profile",
         format!(
-            "a profile with {} µm RMS in the {} Hz band at {} km/h",
+            "a profile with {} µm RMS in the {} Hz band at {} km/h{pantograph}",
             micrometres(a.band_m),
             number(filter_cutoff),
             number(v)
@@ -430,8 +446,16 @@ pub const MIN_STEPS_PER_WAVELENGTH: f64 = 10.0;
 /// `x > 0` to three significant digits, rounded by `round` (`f64::floor`, `f64::ceil`): a
 /// limit in a message that, taken as given, is on the right side of it.
 fn three_digits(x: f64, round: fn(f64) -> f64) -> f64 {
-    let scale = 10f64.powf(x.log10().floor() - 2.0);
-    round(x / scale) * scale
+    // Divide by an exact power of ten, never multiply by an inexact one: 106 / 10 is the
+    // double nearest 10.6 and prints as such, 106 × 0.1 printed as 10.600000000000001.
+    let exponent = x.log10().floor() as i32 - 2;
+    if exponent < 0 {
+        let inverse = 10f64.powi(-exponent);
+        round(x * inverse) / inverse
+    } else {
+        let scale = 10f64.powi(exponent);
+        round(x / scale) * scale
+    }
 }
 
 /// The key of the time step, which takes a number or `"auto"`.
@@ -1535,7 +1559,22 @@ a time step of at most {} s resolves it",
             }
         }
         if let Some((xs, hs)) = &irregularity.profile {
-            profile_aliasing_check(xs, hs, line.length(), v, step, time_step, filter_cutoff)?;
+            // The last pantograph starts at x = 0, each other one its distance ahead of it
+            // (`Interaction::new`).
+            let last = trailing.last().map_or(0.0, |p| p.distance);
+            let starts: Vec<f64> = std::iter::once(last)
+                .chain(trailing.iter().map(|p| last - p.distance))
+                .collect();
+            profile_aliasing_check(
+                xs,
+                hs,
+                line.length(),
+                v,
+                step,
+                time_step,
+                filter_cutoff,
+                &starts,
+            )?;
         }
         let time_step = step;
         let samples = window / (v / 3.6 * time_step);
@@ -1865,6 +1904,39 @@ fn validate_supports(s: &file::SupportsFile, n_spans: usize) -> Result<Vec<Suppo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A limit in a message prints with at most three significant digits, on its side of the
+    /// value (10.6068 µm printed as 10.600000000000001 before the division by an exact power).
+    #[test]
+    fn three_digits_prints_three_digits_on_the_side_asked() {
+        for x in [
+            10.6068,
+            0.033_333_4,
+            1.666_67e-4,
+            0.000_125_3,
+            2.5e-7,
+            123.456,
+            98_765.4,
+        ] {
+            for (round, side) in [(f64::floor as fn(f64) -> f64, -1.0), (f64::ceil, 1.0)] {
+                let y = three_digits(x, round);
+                let text = number(y);
+                let digits = text
+                    .split('e')
+                    .next()
+                    .unwrap()
+                    .chars()
+                    .filter(char::is_ascii_digit)
+                    .collect::<String>();
+                let significant = digits.trim_start_matches('0').trim_end_matches('0');
+                assert!(significant.len() <= 3, "{x} → {text}");
+                assert!(
+                    side * (y - x) >= 0.0 && (y - x).abs() < 0.01 * x,
+                    "{x} → {y}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn reference_case_parses_and_derives_the_support_from_the_cantilever_rod() {

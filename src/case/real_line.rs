@@ -523,10 +523,11 @@ pub(super) struct ProfileAliasing {
 }
 
 /// Estimates [`ProfileAliasing`] for the contact point sampling the profile every `step_m` of
-/// travel over `[0, length]`, with a band of wavenumbers up to `band_per_m` (cycles per m, the
+/// travel over `[0, length]` from `start_m` on (`0 ≤ start_m < step_m`: where the pantograph
+/// starts, modulo the step), with a band of wavenumbers up to `band_per_m` (cycles per m, the
 /// filter cut-off over the speed).
 ///
-/// The time loop reads the profile at the points `n·step_m`. The mean of the profile over each
+/// The time loop reads the profile at the points `start_m + n·step_m`. The mean of the profile over each
 /// step, `B_n`, has the same content in the band (to `1 − (π f_c Δt)²/6`, 1.6e-4 at 100 steps
 /// per cut-off period) but almost none of the aliases: the mean over a step has zeros at the
 /// wavenumbers `m / step_m` that alias to zero, and within a band's width of them it keeps
@@ -542,13 +543,14 @@ pub(super) fn profile_aliasing(
     length: f64,
     step_m: f64,
     band_per_m: f64,
+    start_m: f64,
 ) -> ProfileAliasing {
     // A study's jobs share the profile and mostly the length and the step, and each job's
     // case is built (checking every speed) before the study and again to run it: the memo
-    // makes that one estimate per speed and length. The estimate is a function of the key
-    // (a 64-bit hash of the profile's values and the three numbers' bits), so a hit is
+    // makes that one estimate per speed, length and start. The estimate is a function of the
+    // key (a 64-bit hash of the profile's values and the four numbers' bits), so a hit is
     // exactly what a computation would give.
-    static ESTIMATES: Memo<([u64; 4], ProfileAliasing)> = Memo::new();
+    static ESTIMATES: Memo<([u64; 5], ProfileAliasing)> = Memo::new();
     let profile = hash_of(|h| {
         xs.len().hash(h);
         xs.iter().chain(hs).for_each(|v| v.to_bits().hash(h));
@@ -558,11 +560,12 @@ pub(super) fn profile_aliasing(
         length.to_bits(),
         step_m.to_bits(),
         band_per_m.to_bits(),
+        start_m.to_bits(),
     ];
     if let Some(hit) = ESTIMATES.find(|(k, _)| *k == key, |e| e.1) {
         return hit;
     }
-    let estimate = estimate_aliasing(xs, hs, length, step_m, band_per_m);
+    let estimate = estimate_aliasing(xs, hs, length, step_m, band_per_m, start_m);
     ESTIMATES.insert((key, estimate));
     estimate
 }
@@ -573,6 +576,7 @@ fn estimate_aliasing(
     length: f64,
     step_m: f64,
     band_per_m: f64,
+    start_m: f64,
 ) -> ProfileAliasing {
     // ∫ r from xs[0] to each knot.
     let mut knots = Vec::with_capacity(xs.len());
@@ -594,8 +598,8 @@ fn estimate_aliasing(
         knots[at_edge] + d * (hs[at_edge] + 0.5 * slope * d)
     };
     // The points whose step lies inside the profile (it covers [0, length]).
-    let first = ((xs[0] + 0.5 * step_m) / step_m).ceil().max(0.0) as usize;
-    let last = ((length.min(xs[xs.len() - 1] - 0.5 * step_m)) / step_m).floor() as usize;
+    let first = ((xs[0] + 0.5 * step_m - start_m) / step_m).ceil().max(0.0) as usize;
+    let last = ((length.min(xs[xs.len() - 1] - 0.5 * step_m) - start_m) / step_m).floor() as usize;
     let n = (last + 1).saturating_sub(first);
     if n < 16 {
         return ProfileAliasing {
@@ -606,9 +610,9 @@ fn estimate_aliasing(
     let size = n.next_power_of_two();
     let fft = realfft::RealFftPlanner::<f64>::new().plan_fft_forward(size);
     let (mut point, mut mean) = (fft.make_input_vec(), fft.make_input_vec());
-    let mut lower = integral((first as f64 - 0.5) * step_m);
+    let mut lower = integral(start_m + (first as f64 - 0.5) * step_m);
     for k in 0..n {
-        let x = (first + k) as f64 * step_m;
+        let x = start_m + (first + k) as f64 * step_m;
         let upper = integral(x + 0.5 * step_m);
         let (d, slope) = segment(&mut at_point, x);
         point[k] = hs[at_point] + slope * d;
@@ -798,6 +802,46 @@ mod tests {
         assert_eq!((xs, hs), (vec![0.0, 100.0], vec![0.0, 1e-4]));
     }
 
+    /// A feature shorter than a step aliases according to where the grid falls on it: 50 µm
+    /// spikes 4 mm wide at every support (8 m, 480 steps of 16.7 mm at 120 km/h and 0.5 ms)
+    /// on a 10 µm long wave. A grid through the spikes' tops reads an impulse train of
+    /// ≈ 0.88 × 50 µm every 480 points; one half a step away misses them and reads only what
+    /// the step means hold of them (0.12 × 50 µm, equal and opposite). The first is far over
+    /// the bounds, the second under them.
+    #[test]
+    fn a_feature_shorter_than_a_step_aliases_by_where_the_grid_falls() {
+        let (length, step, band) = (240.0, 120.0 / 3.6 * 5e-4, 20.0 / (120.0 / 3.6));
+        let xs: Vec<f64> = (0..=120_000).map(|i| i as f64 * 0.002).collect();
+        let hs: Vec<f64> = (0..=120_000usize)
+            .map(|i| {
+                let spike = if i % 4000 == 0 { 5e-5 } else { 0.0 };
+                spike + 1.5e-5 * (TAU * xs[i] / 37.0).sin()
+            })
+            .collect();
+        let on = profile_aliasing(&xs, &hs, length, step, band, 0.0);
+        let off = profile_aliasing(&xs, &hs, length, step, band, 0.5 * step);
+        // An impulse train `a` every 480 points: in the band (wavenumbers to 0.6 per m) its
+        // harmonics 1–4 of 1/8 m, each of amplitude 2a/480, RMS `a √8 / 480`. The step means
+        // hold the triangle's area over a step, 0.002 × 50 µm / 16.7 mm = 0.12 × 50 µm, in one
+        // step (on) or half in each of two (off).
+        let train = |a: f64| a * 8f64.sqrt() / 480.0;
+        for (r, expected) in [(on, train(0.88 * 5e-5)), (off, train(0.12 * 5e-5))] {
+            assert!(
+                (r.aliased_m / expected - 1.0).abs() < 0.01,
+                "{r:?} against {expected}"
+            );
+            assert!(
+                (r.band_m / (1.5e-5 / 2f64.sqrt()) - 1.0).abs() < 0.01,
+                "{r:?}"
+            );
+        }
+        let refused = |r: ProfileAliasing| {
+            r.aliased_m > crate::case::PROFILE_ALIAS_FLOOR_M
+                && r.aliased_m > crate::case::PROFILE_ALIAS_RELATIVE * r.band_m
+        };
+        assert!(refused(on) && !refused(off), "{on:?} {off:?}");
+    }
+
     /// Against the closed form of sampling a sinusoid: a 16.8 mm wave read every 16.67 mm
     /// (120 km/h, 0.5 ms) is a 2.1 m wave of the same amplitude, inside the 20 Hz band
     /// (wavelengths over 1.67 m), less what the mean over a step keeps of it,
@@ -808,7 +852,7 @@ mod tests {
         let (length, step, band) = (240.0, 120.0 / 3.6 * 5e-4, 20.0 / (120.0 / 3.6));
         let a = 1e-4;
         let (xs, hs) = sine(a, 0.0168, 5e-4, length);
-        let r = profile_aliasing(&xs, &hs, length, step, band);
+        let r = profile_aliasing(&xs, &hs, length, step, band, 0.0);
         let x = std::f64::consts::PI * step / 0.0168;
         let interpolation = 1.0 - (std::f64::consts::PI * 5e-4 / 0.0168).powi(2) / 3.0;
         let expected = a / 2f64.sqrt() * interpolation * (1.0 - x.sin() / x);
@@ -820,15 +864,15 @@ mod tests {
         assert!(r.band_m < 0.01 * a, "{}", r.band_m);
 
         // The memo gives what a computation gives.
-        let again = profile_aliasing(&xs, &hs, length, step, band);
-        let direct = estimate_aliasing(&xs, &hs, length, step, band);
+        let again = profile_aliasing(&xs, &hs, length, step, band, 0.0);
+        let direct = estimate_aliasing(&xs, &hs, length, step, band, 0.0);
         for (a, b) in [(again, r), (direct, r)] {
             assert_eq!(a.aliased_m.to_bits(), b.aliased_m.to_bits());
             assert_eq!(a.band_m.to_bits(), b.band_m.to_bits());
         }
 
         let (xs, hs) = sine(5e-4, 8.0, 0.01, length);
-        let r = profile_aliasing(&xs, &hs, length, step, band);
+        let r = profile_aliasing(&xs, &hs, length, step, band, 0.0);
         assert!(
             (r.band_m / (5e-4 / 2f64.sqrt()) - 1.0).abs() < 0.01,
             "{r:?}"
