@@ -402,8 +402,32 @@ fn resubmit_failed_refuses_journals_of_another_study() {
         stderr.contains("another study") && stderr.contains("journal-shard-0-of-2.jsonl"),
         "{stderr}"
     );
-    // A damaged journal (not just a torn last line) is named too.
+    // A journal started by another rocs version: its task would be refused on --resume, so
+    // the resubmission is refused here, naming both versions.
     let j = journal(&dir, 0, 2);
+    let original = read(j.clone());
+    let this = format!("\"rocs_version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+    assert!(original.contains(&this));
+    std::fs::write(
+        &j,
+        original.replacen(&this, "\"rocs_version\":\"0.0.1\"", 1),
+    )
+    .unwrap();
+    let out = rocs(
+        &slurm_args(&["--shards", "2", "--resubmit-failed"], "study"),
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "was started by rocs 0.0.1 and this is rocs {}",
+            env!("CARGO_PKG_VERSION")
+        )),
+        "{stderr}"
+    );
+    std::fs::write(&j, &original).unwrap();
+    // A damaged journal (not just a torn last line) is named too.
     let text = read(j.clone()).replacen("{\"job\"", "{\"jxb\"", 1);
     std::fs::write(&j, text).unwrap();
     let out = rocs(

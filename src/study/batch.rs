@@ -126,7 +126,7 @@ pub struct JobRecord {
 /// Why journals of two rocs versions are not combined: a version may change results (even
 /// at the level of rounding), and a study's outputs must come from one model. The fingerprint
 /// does not see it: it hashes the specification, not the code.
-const ONE_VERSION: &str = "results of two rocs versions are not combined into one study";
+pub(crate) const ONE_VERSION: &str = "results of two rocs versions are not combined into one study";
 
 /// FNV-1a 64 of the canonical JSON of a specification.
 pub fn fingerprint(spec: &serde_json::Value) -> String {

@@ -78,6 +78,21 @@ pub fn status(dir: &Path, count: usize, fingerprint: &str) -> Result<Vec<ShardSt
                 ),
             });
         }
+        if h.rocs_version != env!("CARGO_PKG_VERSION") {
+            // Its task would be refused on --resume (`batch::run`); say so here, on the login
+            // node, rather than in a failed task.
+            return Err(StudyError::Journal {
+                path: path.display().to_string(),
+                message: format!(
+                    "was started by rocs {} and this is rocs {}: {}; resubmit with rocs {}, or \
+                     run the study again with this version into another output directory",
+                    h.rocs_version,
+                    env!("CARGO_PKG_VERSION"),
+                    batch::ONE_VERSION,
+                    h.rocs_version
+                ),
+            });
+        }
         let expected = batch::shard_jobs(h.jobs, shard);
         let done = journal.jobs.iter().filter(|&&j| shard.contains(j)).count();
         out.push(if done < expected {
