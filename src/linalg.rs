@@ -609,18 +609,16 @@ impl BandLdlt {
         assert!(
             product.size == n && p.len() == n && q.len() == n && load.len() == n && x.len() == n
         );
-        if self.bandwidth != B || product.bandwidth != B || n <= 2 * B {
-            product.mul_into_with(p, q, x);
-            for (x, f) in x.iter_mut().zip(load) {
-                *x += f;
-            }
-            return self.solve_many_with([x]);
-        }
         let add_load = |x: &mut [f64], rows: std::ops::Range<usize>| {
             for (x, f) in x[rows.clone()].iter_mut().zip(&load[rows]) {
                 *x += f;
             }
         };
+        if self.bandwidth != B || product.bandwidth != B || n <= 2 * B {
+            product.mul_into_with(p, q, x);
+            add_load(x, 0..n);
+            return self.solve_many_with([x]);
+        }
         // The first rows as `substitute` does them (the band leaves the matrix).
         product.rows(0..B, p, q, x);
         add_load(x, 0..B);

@@ -194,19 +194,7 @@ impl<'s> NewmarkSystem<'s> {
 
     /// [`Self::predict_and_solve`] by [`BandLdlt::product_and_solve`].
     fn fused_predict_and_solve(&mut self, load: &[f64], x: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if has_fma() {
-            #[target_feature(enable = "avx,fma")]
-            fn with_fma(this: &mut NewmarkSystem<'_>) {
-                this.product_inputs();
-            }
-            // SAFETY: the processor has AVX and FMA.
-            unsafe { with_fma(self) };
-        } else {
-            self.product_inputs();
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.product_inputs();
+        self.dispatched_product_inputs();
         self.effective.product_and_solve(
             &self.inertia_and_damping,
             &self.mass_part,
@@ -214,6 +202,20 @@ impl<'s> NewmarkSystem<'s> {
             load,
             x,
         );
+    }
+
+    /// [`Self::product_inputs`] compiled for fused multiply-adds when the processor has them.
+    fn dispatched_product_inputs(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if has_fma() {
+            #[target_feature(enable = "avx,fma")]
+            fn with_fma(this: &mut NewmarkSystem<'_>) {
+                this.product_inputs();
+            }
+            // SAFETY: the processor has AVX and FMA.
+            return unsafe { with_fma(self) };
+        }
+        self.product_inputs();
     }
 
     /// `mass_part`, `damping_part` ← the inputs of the product with `M` and `C`.
