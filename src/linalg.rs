@@ -1037,11 +1037,34 @@ impl LaneBand {
             head[i] = s;
             x[i] = o.mul(s, m.inv_diag(i));
         }
-        let [mut w0, mut w1, mut w2] = head;
-        for i in 3..n {
-            if i + 3 < n {
-                (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
+        let mut w = head;
+        // The interior rows, whose band is whole, 8 at a time from row 3 (`i & 7` known, so
+        // the ring's slots are constants), then one by one.
+        let mut i = 3;
+        while i + 8 <= n - 3 {
+            macro_rules! rows {
+                ($($k:literal)*) => {$(
+                    interior_row(o, m, i + $k, (3 + $k) & 7, x, load, &mut inputs, (&mut p, &mut q), &mut w);
+                )*};
             }
+            rows!(0 1 2 3 4 5 6 7);
+            i += 8;
+        }
+        for i in i..n - 3 {
+            interior_row(
+                o,
+                m,
+                i,
+                i & 7,
+                x,
+                load,
+                &mut inputs,
+                (&mut p, &mut q),
+                &mut w,
+            );
+        }
+        let [mut w0, mut w1, mut w2] = w;
+        for i in n - 3..n {
             let mut s = product_row(o, m, n, i, &p, &q, load[i]);
             s = o.mul_sub(s, m.lower(i * 3), w0);
             s = o.mul_sub(s, m.lower(i * 3 + 1), w1);
@@ -1079,6 +1102,32 @@ trait RowValues<O: LaneOps>: Copy {
     fn lower(self, k: usize) -> O::V;
     /// `inv_diag[i]` of all lanes.
     fn inv_diag(self, i: usize) -> O::V;
+    /// The whole band of row `i < n − 3` of `A` and `B` by diagonal, `A` then `B` for each:
+    /// `[A(i, i − 3), B(i, i − 3), …, A(i, i + 3), B(i, i + 3)]`, from one bounds check.
+    fn band(self, i: usize) -> [O::V; 14];
+    /// `lower[3 i ..= 3 i + 2]`.
+    fn lower_row(self, i: usize) -> [O::V; 3];
+}
+
+/// Every value broadcast to all lanes. A function, not `array::map` with a closure, so that it
+/// is compiled with the instruction set of the kernel it is inlined into.
+#[inline(always)]
+fn splat_all<O: LaneOps, const K: usize>(o: O, values: [f64; K]) -> [O::V; K] {
+    let mut out = [o.zero(); K];
+    for k in 0..K {
+        out[k] = o.splat(values[k]);
+    }
+    out
+}
+
+/// The 14 entries of [`RowValues::band`] among the 26 values from `products[8 i]` on: row `i`'s
+/// lower band and diagonal (its first 8), then `(i, i + 1 + e)` stored in row `i + 1 + e` at
+/// diagonal `2 − e`.
+#[inline(always)]
+fn band_of<T: Copy>(w: &[T; 26]) -> [T; 14] {
+    [
+        w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[12], w[13], w[18], w[19], w[24], w[25],
+    ]
 }
 
 /// One value per lane, interleaved.
@@ -1109,6 +1158,14 @@ impl<O: LaneOps> RowValues<O> for PerLane<'_, O> {
     fn inv_diag(self, i: usize) -> O::V {
         self.inv_diag[i]
     }
+    #[inline(always)]
+    fn band(self, i: usize) -> [O::V; 14] {
+        band_of(self.products[8 * i..8 * i + 26].try_into().unwrap())
+    }
+    #[inline(always)]
+    fn lower_row(self, i: usize) -> [O::V; 3] {
+        self.lower[3 * i..3 * i + 3].try_into().unwrap()
+    }
 }
 
 /// One value for all lanes, broadcast as it is read.
@@ -1132,6 +1189,16 @@ impl<O: LaneOps> RowValues<O> for Broadcast<'_, O> {
     #[inline(always)]
     fn inv_diag(self, i: usize) -> O::V {
         self.o.splat(self.inv_diag[i])
+    }
+    #[inline(always)]
+    fn band(self, i: usize) -> [O::V; 14] {
+        let w: &[f64; 26] = self.products[8 * i..8 * i + 26].try_into().unwrap();
+        splat_all(self.o, band_of(w))
+    }
+    #[inline(always)]
+    fn lower_row(self, i: usize) -> [O::V; 3] {
+        let w: &[f64; 3] = self.lower[3 * i..3 * i + 3].try_into().unwrap();
+        splat_all(self.o, *w)
     }
 }
 
@@ -1162,6 +1229,42 @@ fn product_row<O: LaneOps>(
         acc = product_term(o, acc, (a, p[j & 7]), (b, q[j & 7]));
     }
     o.add(acc, load)
+}
+
+/// Row `3 ≤ i < n − 3` of [`LaneBand::product_and_solve`], whose band is whole: its inputs
+/// row `i + 3` into the ring, its product with the 7 diagonals unrolled (the operations, in
+/// their order, of [`product_row`]'s loop), and its forward substitution with `w`, the rows
+/// `i − 3 ..= i − 1` before scaling. `slot` is `i & 7`: a constant where the caller unrolls.
+/// Without the loop's bounds, branches and index arithmetic, the row is half the instructions.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn interior_row<O: LaneOps>(
+    o: O,
+    m: impl RowValues<O>,
+    i: usize,
+    slot: usize,
+    x: &mut [O::V],
+    load: &[O::V],
+    inputs: &mut impl ProductInputs<O::V>,
+    (p, q): (&mut [O::V; 8], &mut [O::V; 8]),
+    w: &mut [O::V; 3],
+) {
+    debug_assert_eq!(slot, i & 7);
+    let ahead = (slot + 3) & 7;
+    (p[ahead], q[ahead]) = inputs.row(i + 3, x[i + 3]);
+    let band = m.band(i);
+    let mut acc = o.zero();
+    for d in 0..7 {
+        let j = (slot + d + 5) & 7;
+        acc = product_term(o, acc, (band[2 * d], p[j]), (band[2 * d + 1], q[j]));
+    }
+    let mut s = o.add(acc, load[i]);
+    let lower = m.lower_row(i);
+    s = o.mul_sub(s, lower[0], w[0]);
+    s = o.mul_sub(s, lower[1], w[1]);
+    s = o.mul_sub(s, lower[2], w[2]);
+    x[i] = o.mul(s, m.inv_diag(i));
+    *w = [w[1], w[2], s];
 }
 
 /// What produces row `j` of the inputs `p`, `q` of [`LaneBand::product_and_solve`] from the

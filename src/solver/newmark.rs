@@ -485,16 +485,18 @@ impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for Update<'_, O, ADVA
     #[inline(always)]
     fn row(&mut self, j: usize, u1: O::V) -> (O::V, O::V) {
         let o = self.o;
-        let (u, v, a) = (&mut self.u[j], &mut self.v[j], &mut self.a[j]);
+        let (mut u, mut v, mut a) = (self.u[j], self.v[j], self.a[j]);
         let c = self.coefficients;
         if ADVANCE {
             // As NewmarkSystem::advance.
             let steps = (self.dt, self.gamma, self.one_minus_gamma);
-            (*v, *a) = corrected(o, c, steps, (*u, *v, *a), u1);
-            *u = u1;
+            (v, a) = corrected(o, c, steps, (u, v, a), u1);
+            u = u1;
+            (self.u[j], self.v[j], self.a[j]) = (u, v, a);
         }
-        // As NewmarkSystem::predict_into: the inputs of the product with M and C.
-        product_inputs(o, c, *u, *v, *a)
+        // As NewmarkSystem::predict_into: the inputs of the product with M and C (from the
+        // values in registers: read back from memory, they would cost two more loads).
+        product_inputs(o, c, u, v, a)
     }
 }
 
