@@ -259,3 +259,40 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
             }
         });
 }
+
+/// The runs of a small lock-step group: the reference case at 100, 110, … km/h on rails that
+/// differ (the mass per length by 0.1 % per run, as `rail_step_per_run`'s `distinct_rails`),
+/// each stopped at its final statistics, as a study runs them.
+fn small_group(runs: usize) -> Vec<(rocs::solver::interaction::Interaction, f64, f64)> {
+    (0..runs)
+        .map(|l| {
+            let mut case = Case::reference();
+            case.rail.mass_per_length *= 1.0 + 1e-3 * l as f64;
+            let speed_kmh = 100.0 + 10.0 * l as f64;
+            let end = simulation::statistics_end(&case, speed_kmh).unwrap();
+            let it = rocs::solver::interaction::Interaction::new(&case).unwrap();
+            (it, speed_kmh, end)
+        })
+        .collect()
+}
+
+/// Where lock-step starts to pay ([`rocs::solver::newmark::NewmarkLanes::pays_for`]): a
+/// group of 2–5 runs (`small_group`) in lanes (`Interaction::run_in_lanes`) or one by one
+/// (`Interaction::run_one_by_one`), the time loops only.
+#[divan::bench(args = ["2 in_lanes", "2 one_by_one", "3 in_lanes", "3 one_by_one", "4 in_lanes", "4 one_by_one", "5 in_lanes", "5 one_by_one"])]
+fn lockstep_group(bencher: divan::Bencher, arg: &str) {
+    use rocs::solver::interaction::Interaction;
+    let (runs, way) = arg.split_once(' ').unwrap();
+    let group = small_group(runs.parse().unwrap());
+    let case = Case::reference();
+    let requests: Vec<_> = (group.iter())
+        .map(|(it, v, end)| {
+            let settings = simulation::newmark_settings(&case, *v).unwrap();
+            (it, v / 3.6, settings, case.evaluation_window(), *end)
+        })
+        .collect();
+    bencher.bench_local(|| match way {
+        "in_lanes" => Interaction::run_in_lanes(&requests),
+        _ => Interaction::run_one_by_one(&requests),
+    });
+}

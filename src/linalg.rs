@@ -867,11 +867,13 @@ pub type LaneVector = wide::f64x8;
 /// Why: one solve is a chain of dependent operations (each row waits for the one before), so a
 /// single run leaves most of the processor idle; the chains of several runs side by side take
 /// about the time of one, and the multiply-adds of several runs fill a vector register each.
-/// With 8 lanes the step streams about 1.5 MB through the level-2 cache, so it is bound by
-/// that bandwidth, not by arithmetic: each matrix is therefore stored once (its lower band and
-/// diagonal; the upper band is read from the rows below, the same values since the matrices
-/// are symmetric), and the product, the forward substitution and whatever produces `x` and `z`
-/// (the Newmark update, see `LaneBand::product_and_solve`) run in one pass.
+/// With 8 lanes the step streams up to ≈ 650 KB through the level-2 cache, so each matrix is
+/// stored once (its lower band and diagonal; the upper band is read from the rows below, the
+/// same values since the matrices are symmetric), and the product, the forward substitution
+/// and whatever produces `x` and `z` (the Newmark update, see `LaneBand::product_and_solve`)
+/// run in one pass. That pass's rows are unrolled (`interior_row`): with the band's loop, its
+/// bounds and branches, the processor executed twice the instructions and the step took 1.7 ×
+/// as long (session 19), so the step is bound by its instructions, not by that traffic.
 ///
 /// Each lane performs exactly the operations, in the same order, of its own
 /// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
@@ -1038,10 +1040,11 @@ impl LaneBand {
             x[i] = o.mul(s, m.inv_diag(i));
         }
         let mut w = head;
-        // The interior rows, whose band is whole, 8 at a time from row 3 (`i & 7` known, so
-        // the ring's slots are constants), then one by one.
+        // The interior rows, whose band is whole, 8 at a time from row 3 where that pays
+        // (`LaneOps::ROW_BLOCKS`: `i & 7` known, so the ring's slots are constants), then one
+        // by one.
         let mut i = 3;
-        while i + 8 <= n - 3 {
+        while O::ROW_BLOCKS && i + 8 <= n - 3 {
             macro_rules! rows {
                 ($($k:literal)*) => {$(
                     interior_row(o, m, i + $k, (3 + $k) & 7, x, load, &mut inputs, (&mut p, &mut q), &mut w);
@@ -1286,6 +1289,12 @@ pub(crate) trait ProductInputs<V> {
 pub(crate) trait LaneOps: Copy {
     /// All lanes, in one or more registers.
     type V: Copy + bytemuck::Pod;
+    /// Whether [`LaneBand::product_and_solve`] takes its interior rows 8 at a time, so that
+    /// the ring's slots are constants. It pays where a lane vector is one register and the
+    /// ring can stay in them (AVX-512: 3.7 against 5.0 µs per 8-lane step on the reference
+    /// rail, one rail shared), not where it is several (AVX, two registers: 7.8 against 6.8
+    /// µs; session 19, `cargo bench --bench simulate -- rail_step_per_run` with each).
+    const ROW_BLOCKS: bool;
     /// All lanes zero.
     fn zero(self) -> Self::V;
     /// All lanes `x`.
@@ -1308,6 +1317,7 @@ pub(crate) struct Portable;
 
 impl LaneOps for Portable {
     type V = LaneVector;
+    const ROW_BLOCKS: bool = false;
     #[inline(always)]
     fn zero(self) -> LaneVector {
         LaneVector::ZERO
@@ -1361,6 +1371,7 @@ pub(crate) struct Scalar;
 
 impl LaneOps for Scalar {
     type V = f64;
+    const ROW_BLOCKS: bool = false;
     #[inline(always)]
     fn zero(self) -> f64 {
         0.0
@@ -1411,6 +1422,7 @@ impl Avx {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx {
     type V = [std::arch::x86_64::__m256d; 2];
+    const ROW_BLOCKS: bool = false;
     // SAFETY (all six): an `Avx` exists only when the processor has AVX and FMA (`Avx::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
@@ -1464,6 +1476,7 @@ impl Avx512 {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;
+    const ROW_BLOCKS: bool = true;
     // SAFETY (all six): an `Avx512` exists only when the processor has AVX-512F
     // (`Avx512::detect`).
     #[inline(always)]

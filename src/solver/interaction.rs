@@ -411,12 +411,27 @@ impl Interaction {
     /// other instead when the rails differ in size, or when there are too few of them for
     /// lock-step to pay ([`NewmarkLanes::pays_for`]).
     pub fn run_lockstep(runs: &[LockstepRun<'_>]) -> Vec<Result<History, SolveError>> {
-        let one_by_one = || {
-            runs.iter()
-                .map(|&(i, v, s, w, e)| i.run(v, s, w, e))
-                .collect()
-        };
         if runs.len() > LANES || !NewmarkLanes::pays_for(runs.len()) {
+            return Self::run_one_by_one(runs);
+        }
+        Self::run_in_lanes(runs)
+    }
+
+    /// What [`Interaction::run_lockstep`] returns, each run on its own (its reference, and
+    /// its way when lock-step does not pay).
+    pub fn run_one_by_one(runs: &[LockstepRun<'_>]) -> Vec<Result<History, SolveError>> {
+        runs.iter()
+            .map(|&(i, v, s, w, e)| i.run(v, s, w, e))
+            .collect()
+    }
+
+    /// [`Interaction::run_lockstep`] in lanes whether or not it pays (1 to [`LANES`] runs),
+    /// one by one only when the rails differ in size or a rail or train cannot be set up:
+    /// what `cargo bench --bench simulate -- lockstep_group` times against
+    /// [`Interaction::run_one_by_one`] to set [`NewmarkLanes::pays_for`].
+    pub fn run_in_lanes(runs: &[LockstepRun<'_>]) -> Vec<Result<History, SolveError>> {
+        let one_by_one = || Self::run_one_by_one(runs);
+        if runs.is_empty() || runs.len() > LANES {
             return one_by_one();
         }
         let lane = |l: usize| runs[l.min(runs.len() - 1)];

@@ -361,27 +361,26 @@ impl NewmarkLanes {
     }
 
     /// Whether `runs` runs in lock-step cost less than one after the other. A lock-step step
-    /// costs all [`LANES`] lanes whatever number of them is used: measured on the reference
-    /// rail (`cargo bench --bench simulate -- rail_step_per_run`, session 9), 10.3 µs with
-    /// AVX-512 for 8 lanes, 3.1 µs for a run alone, plus about 0.7 µs per run for its own
-    /// contact step and unit responses either way: lock-step pays from 4 runs with AVX-512.
-    /// Measured with `Interaction::run_lockstep` on the reference case at 100–130 km/h: 3 runs
-    /// 194.5 ms in lock-step against 177.9 ms one by one, 4 runs 202.4 against 227.8 ms.
-    /// With AVX only the 8-lane step was 18.6 µs before the fused
-    /// operations (session 5; not measured since, the bench takes the fastest kernel), about
-    /// 15 µs scaled by the same saving: from 5 runs.
-    /// Where the single run's fused step pays ([`fused_product_and_solve_pays`]), a run alone
-    /// is about a fifth faster, and lock-step pays from one run more: measured in session 17
-    /// (AMD Zen 5, AVX-512, the same cases), 4 runs 179–181 ms one by one against 194–196 ms
-    /// in lock-step, 5 runs 214–220 against 195–196 ms. From 6 with AVX only (estimated the
-    /// same way).
+    /// costs all [`LANES`] lanes whatever number of them is used, and each run adds its own
+    /// contact step and unit responses either way.
+    ///
+    /// With AVX-512, from 4 runs: measured in session 19 (AMD Zen 5) with `cargo bench --bench
+    /// simulate -- lockstep_group` (the reference case at 100, 110, … km/h on rails that
+    /// differ, to its final statistics, in lanes against one by one, median): 2 runs 77.8
+    /// against 54.7 ms, 3 runs 81.2 against 80.4 ms, 4 runs 84.6 against 103.2 ms, 5 runs 88.6
+    /// against 126.6 ms. (Before that session's unrolled lock-step kernel, and with the
+    /// single run's fused step, it paid from 5.)
+    ///
+    /// With AVX only, from 5 runs, or 6 where the single run's fused step pays
+    /// ([`fused_product_and_solve_pays`], a run alone about a fifth faster): estimated in
+    /// sessions 9 and 17 from the step costs, not measured on a processor without AVX-512
+    /// since session 19 made the AVX kernel about a fifth faster (there was none).
     pub fn pays_for(runs: usize) -> bool {
-        let fused = usize::from(fused_product_and_solve_pays());
         #[cfg(target_arch = "x86_64")]
         if Avx512::detect().is_some() {
-            return runs >= 4 + fused;
+            return runs >= 4;
         }
-        runs >= 5 + fused
+        runs >= 5 + usize::from(fused_product_and_solve_pays())
     }
 
     /// The first step from the current state: [`NewmarkSystem::predict_into`] then
