@@ -142,12 +142,38 @@ impl RailMesh {
     /// The element containing `x` and the local coordinate `ξ ∈ [0, 1]` in it; `x` outside the
     /// rail is clamped to its ends (the contact point never leaves the rail).
     pub fn locate(&self, x: f64) -> (usize, f64) {
-        let last = self.elements.len() - 1;
-        let e = self
-            .node_x
-            .partition_point(|&nx| nx <= x)
-            .saturating_sub(1)
-            .min(last);
+        self.element_after(self.node_x.partition_point(|&nx| nx <= x), x)
+    }
+
+    /// [`RailMesh::locate`], the search started at element `near` (where a nearby point is):
+    /// the same answer, from a look at one or two nodes when `x` is in that element or a
+    /// neighbour. Why: a contact point moves by less than an element per step, and the binary
+    /// search over the nodes, its loads dependent on each other, cost about 6 % of a study's
+    /// time (session 19). Anywhere else, the binary search.
+    pub fn locate_near(&self, x: f64, near: usize) -> (usize, f64) {
+        let nodes = &self.node_x;
+        // `k` ends as the number of nodes at or before `x`: what `locate` counts (a NaN `x`
+        // is at or before none, as there).
+        let at_or_before = |node: usize| nodes[node] <= x;
+        let too_far = |k: usize| k > 0 && !at_or_before(k - 1);
+        let too_near = |k: usize| k < nodes.len() && at_or_before(k);
+        let mut k = (near + 1).min(nodes.len());
+        for _ in 0..2 {
+            if too_far(k) {
+                k -= 1;
+            } else if too_near(k) {
+                k += 1;
+            }
+        }
+        if too_far(k) || too_near(k) {
+            return self.locate(x);
+        }
+        self.element_after(k, x)
+    }
+
+    /// The element and `ξ` of `x` from `k`, the number of nodes at or before it.
+    fn element_after(&self, k: usize, x: f64) -> (usize, f64) {
+        let e = k.saturating_sub(1).min(self.elements.len() - 1);
         let el = &self.elements[e];
         let xi = ((x - self.node_x[el.nodes[0]]) / el.length).clamp(0.0, 1.0);
         (e, xi)
@@ -279,6 +305,33 @@ fn spread(eqs: impl Iterator<Item = usize> + Clone) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `locate_near` gives `locate`'s answer, a binary search over the nodes, from any
+    /// starting element: at and around the nodes, inside elements, off both ends, NaN.
+    #[test]
+    fn locating_from_a_nearby_element_gives_the_binary_searchs_answer() {
+        let mut l = Line::uniform(8.1, 6, 5);
+        l.span_lengths = vec![8.1, 6.0, 9.6, 7.2, 8.1, 5.4];
+        let mesh = RailMesh::uniform(&l);
+        let n = mesh.elements.len();
+        let mut points = vec![-1.0, f64::NAN, f64::INFINITY, 1e9];
+        for &nx in &mesh.node_x {
+            points.extend([nx, nx - 1e-9, nx + 1e-9, nx.next_up(), nx.next_down()]);
+        }
+        points.extend((0..500).map(|k| k as f64 * 0.1));
+        for &x in &points {
+            let expected = mesh.locate(x);
+            for near in (0..n).chain([n + 3]) {
+                let got = mesh.locate_near(x, near);
+                assert_eq!(got.0, expected.0, "x = {x}, near = {near}");
+                assert_eq!(
+                    got.1.to_bits(),
+                    expected.1.to_bits(),
+                    "x = {x}, near = {near}"
+                );
+            }
+        }
+    }
 
     fn line() -> Line {
         Line::uniform(8.0, 3, 4)

@@ -335,7 +335,16 @@ impl RailModel {
 
     /// [`RailModel::interpolation`] at `x` and the [`Interior`] deflection there.
     pub fn point(&self, x: f64) -> (([Option<usize>; 4], [f64; 4]), Interior) {
-        let (e, xi) = self.mesh.locate(x);
+        self.point_in(self.mesh.locate(x))
+    }
+
+    /// [`RailModel::point`], the element searched from `near` ([`RailMesh::locate_near`]): the
+    /// same answer, faster for a point that moved by less than an element.
+    pub fn point_near(&self, x: f64, near: usize) -> (([Option<usize>; 4], [f64; 4]), Interior) {
+        self.point_in(self.mesh.locate_near(x, near))
+    }
+
+    fn point_in(&self, (e, xi): (usize, f64)) -> (([Option<usize>; 4], [f64; 4]), Interior) {
         let el = &self.mesh.elements[e];
         let eqs = self.dofs.beam_equations(el);
         let (weights, compliance, sag) = match self.interiors.get(e) {

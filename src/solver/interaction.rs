@@ -654,7 +654,8 @@ impl<'a> Train<'a> {
         );
         for (k, (c, u)) in this.collectors.iter().zip(units.iter_mut()).enumerate() {
             let x = (c.start + self.speed * t).min(self.length);
-            let (interpolation, interior) = this.rail.point(x);
+            // Near the element of the step before (element 0 before the first step).
+            let (interpolation, interior) = this.rail.point_near(x, interiors[k].element);
             (positions[k], at[k], interiors[k]) = (x, interpolation, interior);
             u.rail_unit.update(rail, &interpolation);
             u.pan.predict_and_solve(&u.pan_load, &mut u.pan_free);
