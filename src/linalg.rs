@@ -1040,31 +1040,37 @@ impl LaneBand {
             x[i] = o.mul(s, m.inv_diag(i));
         }
         let mut w = head;
-        // The interior rows, whose band is whole, 8 at a time from row 3 where that pays
-        // (`LaneOps::ROW_BLOCKS`: `i & 7` known, so the ring's slots are constants), then one
-        // by one.
-        let mut i = 3;
-        while O::ROW_BLOCKS && i + 8 <= n - 3 {
-            macro_rules! rows {
-                ($($k:literal)*) => {$(
-                    interior_row(o, m, i + $k, (3 + $k) & 7, x, load, &mut inputs, (&mut p, &mut q), &mut w);
-                )*};
-            }
-            rows!(0 1 2 3 4 5 6 7);
-            i += 8;
-        }
-        for i in i..n - 3 {
+        let mut row = |i: usize, slot: usize, x: &mut [O::V]| {
             interior_row(
                 o,
                 m,
                 i,
-                i & 7,
+                slot,
                 x,
                 load,
                 &mut inputs,
                 (&mut p, &mut q),
                 &mut w,
             );
+        };
+        // The interior rows, whose band is whole, 8 at a time from row 3 where that pays
+        // (`LaneOps::ROW_BLOCKS`: `i & 7` known, so the ring's slots are constants), then one
+        // by one. The 8 calls are written out: the compiler did not unroll a loop over them
+        // (6.2 against 3.7 µs per step).
+        let mut i = 3;
+        while O::ROW_BLOCKS && i + 8 <= n - 3 {
+            row(i, 3, x);
+            row(i + 1, 4, x);
+            row(i + 2, 5, x);
+            row(i + 3, 6, x);
+            row(i + 4, 7, x);
+            row(i + 5, 0, x);
+            row(i + 6, 1, x);
+            row(i + 7, 2, x);
+            i += 8;
+        }
+        for i in i..n - 3 {
+            row(i, i & 7, x);
         }
         let [mut w0, mut w1, mut w2] = w;
         for i in n - 3..n {
