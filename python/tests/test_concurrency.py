@@ -106,16 +106,18 @@ print(f"finished {time.perf_counter() - t:.2f}", flush=True)
 # Each call takes far longer than the time the test waits before its Ctrl-C (2 s unless WAIT
 # says otherwise) plus the bound on how soon it must stop.
 LONG_CALLS = {
-    # 2000 runs take about 10 s on 2 cores.
+    # 6000 runs take about 25 s on 2 cores (2000 took 8.5 s once session 19 made lock-step
+    # runs 1.5 × faster: too close to the wait plus twice the bound).
     "simulate_many": """
-cases = [rocs.Case.reference()] * 2000
+cases = [rocs.Case.reference()] * 6000
 call = lambda: rocs.simulate_many(cases, 120, threads=2)
 """,
-    # One run on a long line with a small step: about 12 s (1.4 million steps) in the solver's
-    # time loop, which answered Ctrl-C only when the run ended.
+    # One run on a long line with a small step: about 12–20 s (2.9 million steps) in the
+    # solver's time loop, which answered Ctrl-C only when the run ended. (At Δt = 1e-5 the
+    # run took 6 s in session 19's fast minutes: too close to the wait plus twice the bound.)
     "simulate": """
 case = rocs.Case.reference()
-case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 1e-5})
+case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 5e-6})
 call = lambda: rocs.simulate(case, 120)
 """,
     # The same run, then with twice its steps (Δt/2) and with twice its elements: about 60 s
@@ -143,8 +145,8 @@ WAIT = {"optimise": 8.0}
 # that ignored Ctrl-C could end by itself within the bound and pass. (The optimisers' work does
 # not scale so simply; their wait of 8 s is a quarter of the 30 s they take.)
 TENTH_CALLS = {
-    "simulate_many": LONG_CALLS["simulate_many"].replace("* 2000", "* 200"),
-    "simulate": LONG_CALLS["simulate"].replace("1e-5", "1e-4"),
+    "simulate_many": LONG_CALLS["simulate_many"].replace("* 6000", "* 600"),
+    "simulate": LONG_CALLS["simulate"].replace("5e-6", "5e-5"),
     "check_discretisation": LONG_CALLS["check_discretisation"].replace("1e-5", "1e-4"),
 }
 BOUND = {"simulate_many": 5.0, "simulate": 2.0, "check_discretisation": 2.0, "optimise": 2.0}
