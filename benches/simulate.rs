@@ -213,7 +213,7 @@ fn featured_line_two_pantographs_run_120_kmh(bencher: divan::Bencher) {
 /// single run's step as it runs (`predict_and_solve`: fused where that is faster on this
 /// processor), `alone_apart` the product then the solve, so that the two can be compared on
 /// any machine.
-#[divan::bench(args = ["alone", "alone_apart", "distinct_rails", "one_rail"])]
+#[divan::bench(args = ["alone", "alone_apart", "alone_partitioned", "distinct_rails", "one_rail"])]
 fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
     use rocs::linalg::{LaneVector, LANES};
     use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
@@ -233,6 +233,10 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
         .map(|r| NewmarkSystem::at_rest(&r.structure, settings, vec![1e-3; n]).unwrap())
         .collect();
     let mut one = systems[0].clone();
+    let mut parts =
+        rocs::solver::partitioned::PartitionedRail::at_rest(s, settings, &vec![1e-3; n])
+            .unwrap()
+            .unwrap();
     let mut group = NewmarkLanes::new(std::array::from_fn(|l| &systems[l])).unwrap();
     assert!(lanes.starts_with("alone") || group.is_shared() == (lanes == "one_rail"));
     let load: Vec<LaneVector> = (s.gravity_load.iter())
@@ -241,13 +245,18 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
     let (mut x, mut xs) = (vec![0.0; n], vec![LaneVector::ZERO; n]);
     bencher
         .counter(divan::counter::ItemsCount::new(match lanes {
-            "alone" | "alone_apart" => 1,
+            "alone" | "alone_apart" | "alone_partitioned" => 1,
             _ => LANES,
         }))
         .bench_local(|| match lanes {
             "alone" => {
                 one.predict_and_solve(&s.gravity_load, &mut x);
                 one.advance(&x);
+            }
+            "alone_partitioned" => {
+                // In the lanes' numbering, as Interaction::run does.
+                parts.predict_and_solve_in_place();
+                parts.advance_in_place();
             }
             "alone_apart" => {
                 one.predict_into(&s.gravity_load, &mut x);

@@ -291,7 +291,10 @@ pub fn statistics_end(case: &Case, speed_kmh: f64) -> Result<f64, SimulationErro
 
 /// Simulates each `(case, speed_kmh)` of `runs` as far as `extent` says, several at a time in
 /// lock-step ([`Interaction::run_lockstep`], [`LOCKSTEP_LANES`] per group), in the order of
-/// `runs`. With [`Extent::Line`] the results are those of [`run`] for each, bit for bit; with
+/// `runs`. With [`Extent::Line`] the results are those of [`run`] for each to rounding (≈ 1e-11
+/// of the largest contact force: a run alone spreads its rail's solve over the SIMD lanes, a
+/// lane of a group solves it sequentially, [`Interaction::run_sequential`], bit for bit
+/// whatever the group); with
 /// [`Extent::Statistics`] each run is the same run stopped at [`statistics_end`]. Lock-step
 /// costs less per run (about 3 × on the reference case's study runs, runs on one rail
 /// sharing their groups: `cargo bench --bench simulate -- study_runs_per_core`).

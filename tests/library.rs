@@ -341,6 +341,9 @@ fn time_steps_estimate_the_length_of_a_run() {
 /// 0.976) keeps the difference at the level of its rounding noise instead of letting it decay
 /// to zero: measured, at most 2.2e-14 relative. Cut where the filter has forgotten only to
 /// 1e-3 instead of 1e-16, the mean at 60 km/h moves by 7e-9 relative: the test can fail.
+/// The whole runs are solved as a study's lanes solve them (`run_many` with `Extent::Line`:
+/// sequentially); `simulation::run` spreads a run's solve over the lanes and gives them to
+/// rounding (≈ 1e-11, `a_run_gives_the_sequential_run_to_rounding`).
 #[test]
 fn a_study_run_stops_when_its_statistics_are_final_with_the_whole_runs_statistics() {
     use rocs::simulation::{self, Extent};
@@ -370,9 +373,10 @@ fn a_study_run_stops_when_its_statistics_are_final_with_the_whole_runs_statistic
         (metro, 120.0),
     ];
     let cut = simulation::run_many(&runs, Extent::Statistics);
+    let whole = simulation::run_many(&runs, Extent::Line);
     let mut worst = 0.0f64;
-    for ((case, v), cut) in runs.iter().zip(cut) {
-        let whole = simulation::run(case, *v).unwrap().summary;
+    for (((case, v), cut), whole) in runs.iter().zip(cut).zip(whole) {
+        let whole = whole.unwrap().summary;
         let cut = cut.unwrap().summary;
         let end = simulation::statistics_end(case, *v).unwrap();
         assert!(

@@ -38,6 +38,17 @@
 //! km/h); NN-GA's and DIRECT's optima 3.4e-12. EGO again took another path: 3.886 instead of
 //! 3.931 at the end of its 70 evaluations.
 //!
+//! Regenerated again for issue 12 in session 20 (`tools/repin.sh`), when a run alone began to
+//! spread its rail's solve over the SIMD lanes (`solver::partitioned`: 8 partitions joined
+//! through a Schur complement, another order of the same elimination; tested against the
+//! sequential solve, within the spread of the rail numbered from its other end). A study's
+//! runs are solved sequentially, as before: the Sobol indices and the sweep did not change, to
+//! the byte. Against the session-10 pin: the statistics at most 4.9e-12 relative (the minimum
+//! at 150 km/h), the converged default's 2.1e-11 (σ at 120 km/h); CMA-ES's optimum 1.1e-12.
+//! NN-GA's and EGO's searches took other paths from differences of that size (their first
+//! simulations agree to 3e-12): NN-GA ended at 4.524 instead of 4.554, EGO at 4.151 instead of
+//! 3.886.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change

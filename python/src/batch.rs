@@ -432,8 +432,10 @@ fn statistics_matrix<'py>(
 /// ``mean_N``, ``max_N``, ``min_N``, ``stat_max_N``, ``stat_min_N`` [N], ``contact_loss_pct``
 /// [%], of the filtered contact force in each case's evaluation window. Each run is the run of
 /// a study: it stops once its statistics are final (the last pantograph out of the window plus
-/// the filter's memory, docs/model.md "Studies"), so the statistics equal
-/// :func:`rocs.simulate`'s to rounding (measured within 2.2e-14 relative), not bit for bit.
+/// the filter's memory, docs/model.md "Studies") and solves its rail sequentially, where
+/// :func:`rocs.simulate` spreads the solve over the SIMD lanes (another order of the same
+/// elimination), so the statistics equal :func:`rocs.simulate`'s to rounding (measured within
+/// 2.1e-11 relative on the reference case), not bit for bit.
 ///
 /// * ``cases``: a list of :class:`rocs.Case`; or, with ``paths``, a 2-D array of parameter
 ///   values (one row per run, one column per path, SI units) applied to ``case``.

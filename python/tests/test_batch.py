@@ -19,10 +19,12 @@ def test_simulate_many_equals_simulate_and_does_not_depend_on_threads():
     assert rocs.STATISTICS == ["std_N", "mean_N", "max_N", "min_N", "stat_max_N", "stat_min_N",
                                "contact_loss_pct"]
     for i, case in enumerate([a, b]):
-        # A batch's run stops once its statistics are final (a study's run); rocs.simulate
-        # runs to the end of the line: the same statistics to rounding (issue 12's 1e-12).
+        # A batch's run stops once its statistics are final (a study's run, its rail solved
+        # sequentially in a lane); rocs.simulate runs to the end of the line with its rail's
+        # solve spread over the lanes (another order of elimination): the same statistics to
+        # rounding, measured within 2.1e-11 relative on the reference case (README, session 20).
         s = rocs.simulate(case, 150).stats
-        np.testing.assert_allclose(stats[i], [s[k] for k in rocs.STATISTICS], rtol=1e-12, atol=0)
+        np.testing.assert_allclose(stats[i], [s[k] for k in rocs.STATISTICS], rtol=1e-10, atol=0)
     np.testing.assert_array_equal(rocs.simulate_many([a, b], 150, threads=2), stats)
     # The matrix form: rows of values at paths (or the paper's labels) on a base case.
     x = np.array([[2.1e5], [1.89e5]])

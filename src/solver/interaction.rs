@@ -10,8 +10,9 @@
 //! 2. pantograph: `K̂ₚ z* = r̂ₚ` with `F₀` on the panhead; its compliance `h = (K̂ₚ⁻¹)₀₀` is constant;
 //! 3. the contact force `f` from the condensed penalty law, then `u = u* + f s`, `z = z* − f K̂ₚ⁻¹e₁`.
 //!
-//! The cost per step is one full band solve of the rail, one fused band product `M p + C q`
-//! for the predictor (made beside the solve's forward substitution where that is faster,
+//! The cost per step is one full band solve of the rail with its band product `M p + C q` for
+//! the predictor (in a run alone, spread over the SIMD lanes: [`PartitionedRail`]; in the
+//! lanes of a study and in [`Interaction::run_sequential`], one substitution chain each way,
 //! [`NewmarkSystem::predict_and_solve`]), and a pass of 4 multiply-adds over the rows of `s`;
 //! the pantograph's ≤ 4 DOFs are negligible.
 //! A study runs 8 trains at once ([`Interaction::run_lockstep`]): their rails' predictor,
@@ -32,7 +33,8 @@
 
 use super::contact::PenaltyContact;
 use super::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
-use super::unit_response::UnitResponse;
+use super::partitioned::PartitionedRail;
+use super::unit_response::{RailLayout, UnitResponse};
 use super::{statics, SolveError};
 use crate::assembly::{
     gather, gather_by, pantograph_structure, scatter, Interior, RailModel, Structure,
@@ -361,6 +363,10 @@ impl Interaction {
     /// local responses do not overlap: `f_k = max(0, t_k / (1 + k_c (h_k + g_kk)))`; else the
     /// small complementarity problem of the module docs); then `u = u* + Σ f_k s_k`,
     /// `z_k = z*_k − f_k K̂ₚ⁻¹e₁`, the blow-up check, and the records.
+    ///
+    /// The rail's solve is spread over the SIMD lanes ([`PartitionedRail`]), so the histories
+    /// are [`Interaction::run_sequential`]'s to rounding (≈ 1e-11 of the largest contact
+    /// force), not bit for bit; a rail too short to cut is solved sequentially.
     pub fn run(
         &self,
         speed: f64,
@@ -382,19 +388,54 @@ impl Interaction {
         end_m: f64,
         cancel: Option<&AtomicBool>,
     ) -> Result<History, SolveError> {
+        let structure = &self.rail.structure;
+        let Some(mut parts) = PartitionedRail::at_rest(structure, settings, &self.standstill)?
+        else {
+            return self.run_sequential_cancellable(speed, settings, uplift_window, end_m, cancel);
+        };
+        // The whole rail's factor, for the unit responses.
+        let rail = NewmarkSystem::at_rest(structure, settings, self.standstill.clone())?;
+        let mut train = Train::new(self, speed, settings, uplift_window, end_m)?;
+        for step in 1..=train.n_steps {
+            check_cancel(step, settings, cancel)?;
+            parts.predict_and_solve_in_place();
+            let (rail_free, slots) = parts.solution();
+            train.step(step, &rail, rail_free, RailLayout::Slots(slots))?;
+            parts.advance_in_place();
+        }
+        Ok(train.finish())
+    }
+
+    /// [`Interaction::run`] with the rail's band solved sequentially (one substitution chain
+    /// each way): what each lane of [`Interaction::run_lockstep`] computes, bit for bit, so
+    /// that a study's results do not depend on how its runs are grouped.
+    pub fn run_sequential(
+        &self,
+        speed: f64,
+        settings: NewmarkSettings,
+        uplift_window: (f64, f64),
+        end_m: f64,
+    ) -> Result<History, SolveError> {
+        self.run_sequential_cancellable(speed, settings, uplift_window, end_m, None)
+    }
+
+    fn run_sequential_cancellable(
+        &self,
+        speed: f64,
+        settings: NewmarkSettings,
+        uplift_window: (f64, f64),
+        end_m: f64,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<History, SolveError> {
         let mut rail =
             NewmarkSystem::at_rest(&self.rail.structure, settings, self.standstill.clone())?;
         let mut train = Train::new(self, speed, settings, uplift_window, end_m)?;
         let gravity = &self.rail.structure.gravity_load;
         let mut rail_free = vec![0.0; self.standstill.len()];
         for step in 1..=train.n_steps {
-            if step % CANCEL_CHECK_STEPS == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                return Err(SolveError::Cancelled {
-                    time_s: step as f64 * settings.time_step(),
-                });
-            }
+            check_cancel(step, settings, cancel)?;
             rail.predict_and_solve(gravity, &mut rail_free);
-            train.step(step, &rail, &mut rail_free, (1, 0))?;
+            train.step(step, &rail, &mut rail_free, RailLayout::Strided(1, 0))?;
             rail.advance(&rail_free);
         }
         Ok(train.finish())
@@ -402,7 +443,7 @@ impl Interaction {
 
     /// Runs up to [`LANES`] trains, each on its own interaction with its own speed, Newmark
     /// settings, uplift window and end, in lock-step (see [`NewmarkLanes`]); returns what
-    /// [`Interaction::run`] returns for each, bit for bit, in the order of `runs`.
+    /// [`Interaction::run_sequential`] returns for each, bit for bit, in the order of `runs`.
     ///
     /// The lanes may differ in everything but the rail's number of unknowns (matrices,
     /// pantographs, speed, time step, length of the run): a lane that has finished or failed
@@ -421,7 +462,7 @@ impl Interaction {
     /// its way when lock-step does not pay).
     pub fn run_one_by_one(runs: &[LockstepRun<'_>]) -> Vec<Result<History, SolveError>> {
         runs.iter()
-            .map(|&(i, v, s, w, e)| i.run(v, s, w, e))
+            .map(|&(i, v, s, w, e)| i.run_sequential(v, s, w, e))
             .collect()
     }
 
@@ -471,7 +512,9 @@ impl Interaction {
             let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut rail_free);
             for (lane, (train, done)) in trains.iter_mut().zip(&mut outcome).enumerate() {
                 if done.is_none() {
-                    if let Err(e) = train.step(step, &rails[lane], flat, (LANES, lane)) {
+                    if let Err(e) =
+                        train.step(step, &rails[lane], flat, RailLayout::Strided(LANES, lane))
+                    {
                         *done = Some(Err(e));
                     } else if step == train.n_steps {
                         *done = Some(Ok(()));
@@ -631,18 +674,16 @@ impl<'a> Train<'a> {
     }
 
     /// Step `step` (`t = step Δt`): `rail_free` holds the rail's solution for the known loads
-    /// `K̂⁻¹ r̂` (value `i` at `rail_free[i · stride + lane]`, `(stride, lane)` = `lanes`); adds
+    /// `K̂⁻¹ r̂` (value `i` at `rail_free[layout.at(i)]`); adds
     /// the contact forces' response to it, advances the pantographs, checks and records.
     fn step(
         &mut self,
         step: usize,
         rail: &NewmarkSystem<'_>,
         rail_free: &mut [f64],
-        lanes: (usize, usize),
+        layout: RailLayout<'_>,
     ) -> Result<(), SolveError> {
         let this = self.interaction;
-        let (stride, lane) = lanes;
-        let at_row = |i: usize| i * stride + lane;
         let np = this.collectors.len();
         let t = step as f64 * self.dt;
         let (at, interiors, positions, forces, units) = (
@@ -665,7 +706,7 @@ impl<'a> Train<'a> {
         let rough = !this.irregularity.is_none();
         let surface = |k: usize, rail_free: &[f64]| {
             let (eqs, weights) = &at[k];
-            let w = gather_lane(eqs, weights, rail_free, lanes) + interiors[k].sag;
+            let w = gather_lane(eqs, weights, rail_free, layout) + interiors[k].sag;
             if rough {
                 w + this.irregularity.height(positions[k]) - this.collectors[k].surface_reference
             } else {
@@ -703,7 +744,7 @@ impl<'a> Train<'a> {
             complementarity(&a, &trial, np, forces);
         }
         for (u, &f) in units.iter().zip(forces.iter()) {
-            u.rail_unit.add_scaled(f, rail_free, lanes);
+            u.rail_unit.add_scaled(f, rail_free, layout);
         }
         self.history.time.push(t);
         for k in 0..np {
@@ -716,7 +757,7 @@ impl<'a> Train<'a> {
             let interior: f64 = (0..np)
                 .map(|l| forces[l] * this.rail.interior_cross(&interiors[k], &interiors[l]))
                 .sum();
-            let w = gather_lane(eqs, weights, rail_free, lanes) + interiors[k].sag + interior;
+            let w = gather_lane(eqs, weights, rail_free, layout) + interiors[k].sag + interior;
             let z1 = u.pan_free[0];
             let limit = self.blow_up_limit;
             if !(f.is_finite() && w.abs() <= limit && z1.abs() <= limit) {
@@ -735,7 +776,7 @@ impl<'a> Train<'a> {
         let x = positions[0];
         if x >= self.uplift_window.0 && x < self.uplift_window.1 {
             for &(e, w_init) in &self.uplift_eqs {
-                self.max_uplift = self.max_uplift.max(rail_free[at_row(e)] - w_init);
+                self.max_uplift = self.max_uplift.max(rail_free[layout.at(e)] - w_init);
             }
         }
         Ok(())
@@ -766,14 +807,29 @@ fn record(this: &Interaction, h: &mut History, k: usize, x: f64, f: f64, w: f64,
     }
 }
 
-/// [`gather`] from one lane of interleaved values: value `i` at `u[i · stride + lane]`.
+/// `Err(Cancelled)` when `cancel` is set, read every [`CANCEL_CHECK_STEPS`] steps.
+fn check_cancel(
+    step: usize,
+    settings: NewmarkSettings,
+    cancel: Option<&AtomicBool>,
+) -> Result<(), SolveError> {
+    if step.is_multiple_of(CANCEL_CHECK_STEPS) && cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    {
+        return Err(SolveError::Cancelled {
+            time_s: step as f64 * settings.time_step(),
+        });
+    }
+    Ok(())
+}
+
+/// [`gather`] from a rail vector laid out as `layout` says.
 fn gather_lane(
     equations: &[Option<usize>; 4],
     weights: &[f64; 4],
     u: &[f64],
-    (stride, lane): (usize, usize),
+    layout: RailLayout<'_>,
 ) -> f64 {
-    gather_by(equations, weights, |i| u[i * stride + lane])
+    gather_by(equations, weights, |i| u[layout.at(i)])
 }
 
 /// Time-loop state of one pantograph.
@@ -941,9 +997,37 @@ mod tests {
         );
     }
 
-    /// Lock-step is an optimisation: every lane must give, bit for bit, the run alone, with
-    /// lanes that differ in rail, pantographs, speed, time step, length and end, and one that
-    /// blows up.
+    /// A run (its rail partitioned) sees the same rail as the sequential run: its contact
+    /// force agrees to rounding at the lowest and highest speeds (measured 1.0e-11 and 1.1e-11 of the largest
+    /// force; the rail's step itself is checked against the sequential solve in
+    /// `solver::partitioned`). Wiring it wrongly (a separator's rows left out, the lanes'
+    /// numbering) moves the force by percents.
+    #[test]
+    fn a_run_gives_the_sequential_run_to_rounding() {
+        let case = Case::reference();
+        let it = Interaction::new(&case).unwrap();
+        for speed_kmh in [40.0, 250.0] {
+            let settings = crate::simulation::newmark_settings(&case, speed_kmh).unwrap();
+            let w = case.evaluation_window();
+            let end = crate::simulation::statistics_end(&case, speed_kmh).unwrap();
+            let a = it
+                .run_sequential(speed_kmh / 3.6, settings, w, end)
+                .unwrap();
+            let b = it.run(speed_kmh / 3.6, settings, w, end).unwrap();
+            let scale = a.contact_force.iter().fold(0.0_f64, |m, f| m.max(f.abs()));
+            let force = a.contact_force.iter().zip(&b.contact_force);
+            let worst = force.fold(0.0_f64, |m, (x, y)| m.max((x - y).abs())) / scale;
+            assert_eq!(a.contact_force.len(), b.contact_force.len());
+            assert!(
+                worst < 1e-9,
+                "{speed_kmh} km/h: {worst:e} of the largest force"
+            );
+        }
+    }
+
+    /// Lock-step is an optimisation: every lane must give, bit for bit, the sequential run
+    /// alone, with lanes that differ in rail, pantographs, speed, time step, length and end,
+    /// and one that blows up.
     #[test]
     fn lockstep_runs_equal_runs_alone_bit_for_bit() {
         let base = short_line();
@@ -996,7 +1080,7 @@ mod tests {
             let together = Interaction::run_lockstep(group);
             assert_eq!(together.len(), group.len());
             for (&(i, v, s, w, e), got) in group.iter().zip(together) {
-                match (i.run(v, s, w, e), got) {
+                match (i.run_sequential(v, s, w, e), got) {
                     (Ok(alone), Ok(got)) => assert_eq!(bits(&alone), bits(&got)),
                     (Err(alone), Err(got)) => assert_eq!(alone, got),
                     (alone, got) => panic!("alone {:?}, lock-step {:?}", alone.err(), got.err()),
@@ -1067,7 +1151,10 @@ mod tests {
             assert_eq!(lanes.is_shared(), shared);
             let together = Interaction::run_lockstep(group);
             for (&(i, v, s, w, e), got) in group.iter().zip(together) {
-                assert_eq!(bits(&i.run(v, s, w, e).unwrap()), bits(&got.unwrap()));
+                assert_eq!(
+                    bits(&i.run_sequential(v, s, w, e).unwrap()),
+                    bits(&got.unwrap())
+                );
             }
         }
     }

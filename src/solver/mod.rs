@@ -6,6 +6,7 @@ pub mod contact;
 pub mod interaction;
 pub mod modal;
 pub mod newmark;
+pub mod partitioned;
 pub mod statics;
 mod unit_response;
 

@@ -355,6 +355,11 @@ impl NewmarkLanes {
         self.band.size()
     }
 
+    /// The lanes' displacements, velocities and accelerations, by rows.
+    pub(crate) fn state(&self) -> (&[LaneVector], &[LaneVector], &[LaneVector]) {
+        (&self.displacement, &self.velocity, &self.acceleration)
+    }
+
     /// Whether the lanes' matrices are the same bits, stored once (see [`LaneBand`]).
     pub fn is_shared(&self) -> bool {
         self.band.is_shared()
@@ -503,7 +508,13 @@ impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for Update<'_, O, ADVA
 /// the six Newmark coefficients), with fused multiply-adds in this order: the formula of the
 /// single run and of the lock-step kernels alike.
 #[inline(always)]
-fn product_inputs<O: LaneOps>(o: O, c: [O::V; 6], u: O::V, v: O::V, a: O::V) -> (O::V, O::V) {
+pub(super) fn product_inputs<O: LaneOps>(
+    o: O,
+    c: [O::V; 6],
+    u: O::V,
+    v: O::V,
+    a: O::V,
+) -> (O::V, O::V) {
     (
         o.mul_add(c[3], a, o.mul_add(c[2], v, o.mul(c[0], u))),
         o.mul_add(c[5], a, o.mul_add(c[4], v, o.mul(c[1], u))),
@@ -514,7 +525,7 @@ fn product_inputs<O: LaneOps>(o: O, c: [O::V; 6], u: O::V, v: O::V, a: O::V) -> 
 /// `a₁ = a₀(u₁ − u) − a₂v − a₃a` and `v₁ = v + Δt((1 − γ)a + γa₁)` (`steps` = `(Δt, γ, 1 − γ)`),
 /// with fused operations in this order; shared like [`product_inputs`].
 #[inline(always)]
-fn corrected<O: LaneOps>(
+pub(super) fn corrected<O: LaneOps>(
     o: O,
     c: [O::V; 6],
     (dt, gamma, one_minus_gamma): (O::V, O::V, O::V),

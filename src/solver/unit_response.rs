@@ -16,6 +16,27 @@ use super::newmark::NewmarkSystem;
 use crate::assembly::gather_by;
 use std::ops::Range;
 
+/// Where value `i` of a rail vector lives in a buffer.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum RailLayout<'a> {
+    /// At `i · stride + lane`: a run alone `(1, 0)`, or lane `lane` of a lock-step group.
+    Strided(usize, usize),
+    /// At `slots[i]`: the numbering of a partitioned rail
+    /// ([`crate::solver::partitioned::PartitionedRail::solution`]).
+    Slots(&'a [usize]),
+}
+
+impl RailLayout<'_> {
+    /// The place of value `i`.
+    #[inline]
+    pub(crate) fn at(&self, i: usize) -> usize {
+        match *self {
+            RailLayout::Strided(stride, lane) => i * stride + lane,
+            RailLayout::Slots(slots) => slots[i],
+        }
+    }
+}
+
 /// Columns kept: the 4 DOFs of the current element, and 2 spare ones so that a column is
 /// never dropped while it is still needed (a point's element has 4 DOFs at most).
 const SLOTS: usize = 6;
@@ -105,23 +126,42 @@ impl UnitResponse {
 
     /// `out[i · stride + lane] += f s[i]` for every row `i` of `s`, with `s[i]` as
     /// [`UnitResponse::at`] gives it.
-    pub(crate) fn add_scaled(&self, f: f64, out: &mut [f64], (stride, lane): (usize, usize)) {
+    pub(crate) fn add_scaled(&self, f: f64, out: &mut [f64], layout: RailLayout<'_>) {
         let rows = self.rows();
         let column = |t: usize| &self.columns[self.terms[t].0][rows.clone()];
-        let out = out[rows.start * stride..]
-            .iter_mut()
-            .skip(lane)
-            .step_by(stride);
-        if self.term_count == 4 {
-            // The usual point, inside the line: 4 columns, unrolled.
-            let [w0, w1, w2, w3] = self.terms.map(|(_, w)| w);
-            let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
-            for (i, o) in out.take(rows.len()).enumerate() {
-                *o += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
+        let [w0, w1, w2, w3] = self.terms.map(|(_, w)| w);
+        match layout {
+            RailLayout::Strided(stride, lane) => {
+                let out = out[rows.start * stride..]
+                    .iter_mut()
+                    .skip(lane)
+                    .step_by(stride);
+                if self.term_count == 4 {
+                    // The usual point, inside the line: 4 columns, unrolled.
+                    let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
+                    for (i, o) in out.take(rows.len()).enumerate() {
+                        *o += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
+                    }
+                } else {
+                    for (i, o) in rows.clone().zip(out) {
+                        *o += f * self.at(i);
+                    }
+                }
             }
-        } else {
-            for (i, o) in rows.clone().zip(out) {
-                *o += f * self.at(i);
+            RailLayout::Slots(slots) => {
+                let slots = &slots[rows.clone()];
+                if self.term_count == 4 {
+                    // The same arithmetic, at the places of the rows.
+                    let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
+                    for (i, &slot) in slots.iter().enumerate() {
+                        out[slot] +=
+                            f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
+                    }
+                } else {
+                    for (i, &slot) in rows.clone().zip(slots) {
+                        out[slot] += f * self.at(i);
+                    }
+                }
             }
         }
     }
@@ -269,7 +309,7 @@ mod tests {
             assert_eq!(unit.gather(&interpolation).to_bits(), g.to_bits());
             let (stride, lane) = (3, 1);
             let mut out = vec![0.5; n * stride];
-            unit.add_scaled(-2.0, &mut out, (stride, lane));
+            unit.add_scaled(-2.0, &mut out, RailLayout::Strided(stride, lane));
             for (j, o) in out.iter().enumerate() {
                 let want = if j % stride == lane {
                     0.5 + -2.0 * s[j / stride]
