@@ -40,11 +40,15 @@ def test_rocs_releases_the_gil(call):
 
 def test_two_python_threads_simulate_concurrently():
     # Two Python threads, each running three simulations on one Rust thread, against the same
-    # six runs in one thread, and on two threads inside Rust (no GIL involved). Three runs each
-    # at 40 km/h (3.75 times the steps of a run at 150 km/h, which took only 0.03 s by session
-    # 10, so that the fixed costs of each call and scheduling noise weighed too much) keep the
-    # timings well above scheduling noise. Released GIL: the two Python threads take about the
-    # Rust-parallel time; held GIL: the sequential time.
+    # six runs one after the other in one thread. Three runs each at 40 km/h (3.75 times the
+    # steps of a run at 150 km/h, which took only 0.03 s by session 10, so that the fixed costs
+    # of each call and scheduling noise weighed too much) keep the timings well above
+    # scheduling noise; three runs are below the 4 from which simulate_many runs a group in
+    # lock-step, so each call runs them one by one. Released GIL: the two Python threads take
+    # about half the sequential time; held GIL: all of it. The assertion sits half-way.
+    # Whether a second core is free is measured apart, with a call that Rust itself spreads
+    # over two threads (two lock-step groups of 8 runs): a six-run call would be one group on
+    # one thread, and faster than the one-by-one runs for another reason (lock-step).
     case = rocs.Case.reference()
     speed_kmh = 40
 
@@ -55,9 +59,6 @@ def test_two_python_threads_simulate_concurrently():
         one()
         one()
 
-    def rust_parallel():
-        rocs.simulate_many([case] * 6, speed_kmh, threads=2)
-
     def python_threads():
         threads = [threading.Thread(target=one) for _ in range(2)]
         for t in threads:
@@ -65,23 +66,30 @@ def test_two_python_threads_simulate_concurrently():
         for t in threads:
             t.join()
 
+    def rust_one_thread():
+        rocs.simulate_many([case] * 16, speed_kmh, threads=1)
+
+    def rust_two_threads():
+        rocs.simulate_many([case] * 16, speed_kmh, threads=2)
+
     def timed(fn):
         t = time.perf_counter()
         fn()
         return time.perf_counter() - t
 
     # Interleaved, best of three: other processes on the machine disturb single measurements.
-    times = {f: [] for f in (sequential, rust_parallel, python_threads)}
+    fns = (sequential, python_threads, rust_one_thread, rust_two_threads)
+    times = {f: [] for f in fns}
     for _ in range(3):
         for f in times:
             times[f].append(timed(f))
-    seq, rust, py = (min(times[f]) for f in times)
-    print(f"6 runs: one thread {seq:.2f} s, two Rust threads {rust:.2f} s, "
-          f"two Python threads {py:.2f} s")
-    if rust > 0.85 * seq:
-        pytest.skip(f"no second core free on this machine (two Rust threads {rust:.2f} s, "
-                    f"one {seq:.2f} s): concurrency cannot be measured")
-    assert py < 0.5 * (seq + rust), (seq, rust, py)
+    seq, py, rust1, rust2 = (min(times[f]) for f in fns)
+    print(f"6 runs: one thread {seq:.2f} s, two Python threads {py:.2f} s; 16 runs in Rust: "
+          f"one thread {rust1:.2f} s, two {rust2:.2f} s")
+    if rust2 > 0.85 * rust1:
+        pytest.skip(f"no second core free on this machine (16 runs on two Rust threads "
+                    f"{rust2:.2f} s, on one {rust1:.2f} s): concurrency cannot be measured")
+    assert py < 0.75 * seq, (seq, py)
 
 
 INTERRUPTIBLE = """

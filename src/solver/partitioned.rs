@@ -19,16 +19,22 @@ use super::SolveError;
 use crate::assembly::Structure;
 #[cfg(target_arch = "x86_64")]
 use crate::linalg::{Avx, Avx512};
-use crate::linalg::{BandMatrix, LaneOps, LaneVector, Portable, Scalar, LANES};
+use crate::linalg::{BandMatrix, LaneOps, LaneVector, Portable, LANES};
 
 /// Most rows of a separator.
 const SEPARATOR_ROWS: usize = 4;
 
-/// Lane vectors per column of `S⁻¹`: room for the 7 separators of 4 rows.
-const SCHUR_VECTORS: usize = (SEPARATOR_ROWS * (LANES - 1)).div_ceil(LANES);
+/// A separator row's possible neighbours in the band, in the rail's order: the last 3 rows of
+/// the partition above it, the separator's [`SEPARATOR_ROWS`] rows, the first 3 rows of the
+/// partition below.
+const NEIGHBOURS: usize = 3 + SEPARATOR_ROWS + 3;
 
-/// The rows of a partition coupled to a separator: its first and last 3.
-const EDGE_ROWS: usize = 6;
+/// Values at the separators' rows, "separator layout": row `k` of separator `p` (between
+/// partitions `p` and `p + 1`) at lane `p` of vector `k`. Lane `LANES − 1` and the 4th row of
+/// a 3-row separator are zero, in every value and coefficient, so that a step's separator work
+/// is a few vector operations instead of scalar ones through index tables (same operations in
+/// the same order, with exact zeros where a row has no such neighbour).
+type Separators = [LaneVector; SEPARATOR_ROWS];
 
 /// A rail's Newmark system, advanced as [`NewmarkSystem::predict_and_solve`] and
 /// [`NewmarkSystem::advance`] do, with its solve spread over the lanes (module docs).
@@ -40,68 +46,66 @@ pub struct PartitionedRail {
     coefficients: [f64; 6],
     time_step: f64,
     gamma: f64,
-    /// The separators' state.
-    su: Vec<f64>,
-    sv: Vec<f64>,
-    sa: Vec<f64>,
-    /// Their constant loads, inputs of the product and solution.
-    s_load: Vec<f64>,
-    sp: Vec<f64>,
-    sq: Vec<f64>,
-    sx: Vec<f64>,
+    /// The separators' state, and their constant loads.
+    su: Separators,
+    sv: Separators,
+    sa: Separators,
+    s_load: Separators,
     /// The lanes' constant loads, and the loads of a step (the separators' couplings added).
     gravity: Vec<LaneVector>,
     load: Vec<LaneVector>,
-    /// Slots `r · LANES + p` of `load` coupled to separators, and the couplings
-    /// `(slot, separator index, M, C)`.
-    coupled_slots: Vec<usize>,
-    couplings: Vec<(usize, usize, f64, f64)>,
-    /// Per separator row, its 7 neighbours `i − 3 ..= i + 3` (`Source`) and their `M`, `C`
-    /// and `K̂` entries.
-    separator_rows_band: Vec<SeparatorRow>,
-    /// `S⁻¹` by columns, each padded to [`SCHUR_VECTORS`] lane vectors: a product of
-    /// independent sums held in registers, where a solve would be two chains.
-    schur_inverse: Vec<[LaneVector; SCHUR_VECTORS]>,
+    /// `(M, C)` between each of the partitions' first 3 rows (`first[e][k]`, lane `p`) and
+    /// row `k` of the separator above (zero for the first partition), and between their last
+    /// 3 rows and the separator below (`last`).
+    first: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
+    last: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
+    /// `(M, C, K̂)` between separator row `k` and each of its [`NEIGHBOURS`]
+    /// (`band[k][t]`, separator layout; zero outside the band).
+    band: [[(LaneVector, LaneVector, LaneVector); NEIGHBOURS]; SEPARATOR_ROWS],
+    /// `S⁻¹` by columns in the rail's order of the separator rows: where that row's
+    /// right-hand side is in the separator layout (flattened), and the column in it. A product
+    /// of independent sums held in registers, where a solve would be two chains.
+    schur_inverse: Vec<(usize, Separators)>,
     /// The rows of the partitions where `Z_p` is not negligible, for the separators above and
     /// below.
     left_rows: std::ops::Range<usize>,
     right_rows: std::ops::Range<usize>,
-    /// The separator index of each lane's separator rows `k` above and below (`ns`: the zero
-    /// at the end of `sx`).
-    above: [[usize; LANES]; SEPARATOR_ROWS],
-    below: [[usize; LANES]; SEPARATOR_ROWS],
-    /// The separators' right-hand side.
-    rhs: Vec<f64>,
-    /// A step's inputs of the products at the separators' neighbours, `p`, `q` and the
-    /// partitions' solution `y` (zero at the separators): the `EDGE_ROWS · LANES` edge rows'
-    /// values (`e · LANES + p`), then the separators' `ns`.
-    inputs_p: Vec<LaneVector>,
-    inputs_q: Vec<LaneVector>,
-    inputs_y: Vec<LaneVector>,
-    /// `Z_p` by rows: `left[r · 4 + k]`, lane `p`, is the column of separator row `k` of the
+    /// `Z_p` by rows: `left[r][k]`, lane `p`, is the column of separator row `k` of the
     /// separator above partition `p`; `right` that of the separator below.
-    left: Vec<LaneVector>,
-    right: Vec<LaneVector>,
-    /// The solution: the lanes' rows (`rows` lane vectors), then the separators' values.
+    left: Vec<Separators>,
+    right: Vec<Separators>,
+    /// The solution: the lanes' rows (`rows` lane vectors), then the separators' values
+    /// (separator layout).
     x: Vec<LaneVector>,
     /// Where row `i` of the rail lives in `x` (flattened).
     slots: Vec<usize>,
     advanced: bool,
 }
 
-/// A separator row's 7 neighbours `i − 3 ..= i + 3`, as indices into the step's inputs
-/// (`inputs_p`: the partitions' edge rows', then the separators'), and their `M`, `C` and `K̂`
-/// entries.
-type SeparatorRow = ([usize; 7], [f64; 7], [f64; 7], [f64; 7]);
+/// A lane vector as `O`'s registers.
+#[inline(always)]
+fn as_lanes<O: LaneOps>(x: LaneVector) -> O::V {
+    bytemuck::cast(x)
+}
 
-/// Where a separator row's neighbour lives.
-#[derive(Debug, Clone, Copy)]
-enum Source {
-    /// Separator index.
-    Separator(usize),
-    /// Slot `r · LANES + p` of the lanes, and the slot `e · LANES + p` of its row among the
-    /// [`EDGE_ROWS`] rows of each partition next to a separator.
-    Lane(usize, usize),
+/// `v` moved one lane up (lane `p` gets lane `p − 1`, lane 0 zero): at partition `p`, the
+/// value of the separator above it.
+#[inline(always)]
+fn from_above(v: LaneVector) -> LaneVector {
+    let a = v.to_array();
+    let mut out = [0.0; LANES];
+    out[1..].copy_from_slice(&a[..LANES - 1]);
+    LaneVector::from(out)
+}
+
+/// `v` moved one lane down (lane `p` gets lane `p + 1`, the last lane zero): at separator
+/// `p`, the value of the partition below it.
+#[inline(always)]
+fn from_below(v: LaneVector) -> LaneVector {
+    let a = v.to_array();
+    let mut out = [0.0; LANES];
+    out[..LANES - 1].copy_from_slice(&a[1..]);
+    LaneVector::from(out)
 }
 
 impl PartitionedRail {
@@ -175,72 +179,86 @@ impl PartitionedRail {
         let Some(lanes) = NewmarkLanes::new(std::array::from_fn(|p| &systems[p])) else {
             return Ok(None);
         };
-        // Where each natural row lives.
-        let mut place = vec![Source::Separator(0); n];
+        // Separator row `j` (in the rail's order) is row `k` of separator `p`: `(p, k)`.
+        let ns = separator_rows.len();
+        let sep_of: Vec<(usize, usize)> = (0..ns)
+            .map(|j| {
+                let p = (0..LANES - 1)
+                    .find(|&p| j < separator_bounds[p + 1])
+                    .expect("every separator row belongs to a separator");
+                (p, j - separator_bounds[p])
+            })
+            .collect();
+        let flat = |(p, k): (usize, usize)| k * LANES + p;
+        // The natural row of separator `p`'s row `k`, if it has one.
+        let separator_row = |p: usize, k: usize| {
+            (p + 1 < LANES && separator_bounds[p] + k < separator_bounds[p + 1])
+                .then(|| separator_rows[separator_bounds[p] + k])
+        };
+        let mut slots = vec![0; n];
         for (p, &s) in starts.iter().enumerate() {
             for r in 0..rows {
-                // Only the first and last 3 rows neighbour a separator (the others' edge
-                // slot is never read; out of range if it were).
-                let edge = match r {
-                    0..3 => r,
-                    _ if r + 3 >= rows => r + 6 - rows,
-                    _ => usize::MAX / LANES - 1,
-                };
-                place[s + r] = Source::Lane(r * LANES + p, edge * LANES + p);
+                slots[s + r] = r * LANES + p;
             }
         }
-        for (k, &i) in separator_rows.iter().enumerate() {
-            place[i] = Source::Separator(k);
+        for (j, &i) in separator_rows.iter().enumerate() {
+            slots[i] = rows * LANES + flat(sep_of[j]);
         }
-        let band = |i: usize| i.saturating_sub(3)..(i + 4).min(n);
-        let slots: Vec<usize> = place
-            .iter()
-            .map(|&p| match p {
-                Source::Lane(slot, _) => slot,
-                Source::Separator(k) => rows * LANES + k,
+        let entry = |m: &BandMatrix, i: usize, j: usize| {
+            if i.abs_diff(j) <= 3 {
+                m.get(i, j)
+            } else {
+                0.0
+            }
+        };
+        let lane_vector =
+            |f: &dyn Fn(usize) -> f64| LaneVector::from(std::array::from_fn::<f64, LANES, _>(f));
+        let separators = |f: &dyn Fn(usize, usize) -> f64| -> Separators {
+            std::array::from_fn(|k| lane_vector(&|p| f(p, k)))
+        };
+        // The partitions' edge rows and the separators they neighbour.
+        let coupling = |i: usize, j: Option<usize>| match j {
+            Some(j) => (
+                entry(&structure.mass, i, j),
+                entry(&structure.damping, i, j),
+            ),
+            None => (0.0, 0.0),
+        };
+        let couplings = |row: &dyn Fn(usize) -> usize,
+                         sep: &dyn Fn(usize, usize) -> Option<usize>| {
+            std::array::from_fn(|e| {
+                std::array::from_fn(|k| {
+                    let pair = |p: usize| coupling(starts[p] + row(e), sep(p, k));
+                    (lane_vector(&|p| pair(p).0), lane_vector(&|p| pair(p).1))
+                })
             })
-            .collect();
-        // The lanes' rows coupled to separators, and the separators' products.
-        let mut coupled_slots = Vec::new();
-        let mut couplings = Vec::new();
-        for i in 0..n {
-            if let Source::Lane(slot, _) = place[i] {
-                let mut any = false;
-                for j in band(i) {
-                    if let Source::Separator(k) = place[j] {
-                        couplings.push((
-                            slot,
-                            k,
-                            structure.mass.get(i, j),
-                            structure.damping.get(i, j),
-                        ));
-                        any = true;
-                    }
-                }
-                if any {
-                    coupled_slots.push(slot);
-                }
-            }
-        }
-        let separator_rows_band: Vec<_> = separator_rows
-            .iter()
-            .map(|&i| {
-                let j = |d: usize| i + d - 3;
+        };
+        let first = couplings(&|e| e, &|p, k| {
+            p.checked_sub(1).and_then(|a| separator_row(a, k))
+        });
+        let last = couplings(&|e| rows - 3 + e, &separator_row);
+        // Separator `p`'s neighbours in the rail's order.
+        let neighbour = |p: usize, t: usize| match t {
+            0..3 => Some(starts[p] + rows - 3 + t),
+            3..7 => separator_row(p, t - 3),
+            _ => (p + 1 < LANES).then(|| starts[p + 1] + t - 7),
+        };
+        let band = std::array::from_fn(|k| {
+            std::array::from_fn(|t| {
+                let at = |m: &BandMatrix, p: usize| match (separator_row(p, k), neighbour(p, t)) {
+                    (Some(i), Some(j)) => entry(m, i, j),
+                    _ => 0.0,
+                };
                 (
-                    std::array::from_fn(|d| match place[j(d)] {
-                        Source::Separator(k) => EDGE_ROWS * LANES + k,
-                        Source::Lane(_, edge) => edge,
-                    }),
-                    std::array::from_fn(|d| structure.mass.get(i, j(d))),
-                    std::array::from_fn(|d| structure.damping.get(i, j(d))),
-                    std::array::from_fn(|d| effective.get(i, j(d))),
+                    lane_vector(&|p| at(&structure.mass, p)),
+                    lane_vector(&|p| at(&structure.damping, p)),
+                    lane_vector(&|p| at(&effective, p)),
                 )
             })
-            .collect();
+        });
         // Z_p and the Schur complement.
-        let ns = separator_rows.len();
-        let mut left = vec![LaneVector::ZERO; rows * SEPARATOR_ROWS];
-        let mut right = vec![LaneVector::ZERO; rows * SEPARATOR_ROWS];
+        let mut left = vec![[LaneVector::ZERO; SEPARATOR_ROWS]; rows];
+        let mut right = vec![[LaneVector::ZERO; SEPARATOR_ROWS]; rows];
         let mut schur_dense = vec![vec![0.0; ns]; ns];
         for (a, &i) in separator_rows.iter().enumerate() {
             for (bb, &j) in separator_rows.iter().enumerate() {
@@ -261,9 +279,7 @@ impl PartitionedRail {
                     system.solve_in_place(&mut z);
                     let target = if side == 0 { &mut left } else { &mut right };
                     for r in 0..rows {
-                        bytemuck::cast_mut::<_, [f64; LANES]>(
-                            &mut target[r * SEPARATOR_ROWS + k],
-                        )[p] = z[r];
+                        bytemuck::cast_mut::<_, [f64; LANES]>(&mut target[r][k])[p] = z[r];
                     }
                     // S[a][sep] −= Σ_r K̂[a][s + r] z[r], for the separator rows `a`.
                     // (Only the partition's rows within the band of `i` count.)
@@ -284,26 +300,27 @@ impl PartitionedRail {
         let schur = schur.factorize()?;
         let schur_inverse = (0..ns)
             .map(|j| {
-                let mut column = vec![0.0; SCHUR_VECTORS * LANES];
+                let mut column = vec![0.0; ns];
                 column[j] = 1.0;
-                schur.solve_in_place(&mut column[..ns]);
-                std::array::from_fn(|v| {
-                    LaneVector::from(std::array::from_fn::<f64, LANES, _>(|l| {
-                        column[v * LANES + l]
-                    }))
-                })
+                schur.solve_in_place(&mut column);
+                let mut out = [LaneVector::ZERO; SEPARATOR_ROWS];
+                let values: &mut [f64] = bytemuck::cast_slice_mut(&mut out);
+                for (a, &value) in column.iter().enumerate() {
+                    values[flat(sep_of[a])] = value;
+                }
+                (flat(sep_of[j]), out)
             })
             .collect();
         // Z_p decays away from its separator; rows where every entry is below 1e-20 of the
         // largest change x by less than 1e-20 of x_s, far below rounding.
-        let largest = |z: &[LaneVector]| {
+        let largest = |z: &[Separators]| {
             z.iter()
+                .flatten()
                 .flat_map(|v| v.to_array())
                 .fold(0.0_f64, |m, x| m.max(x.abs()))
         };
-        let significant = |z: &[LaneVector], r: usize, of: f64| {
-            z[r * SEPARATOR_ROWS..(r + 1) * SEPARATOR_ROWS]
-                .iter()
+        let significant = |z: &[Separators], r: usize, of: f64| {
+            z[r].iter()
                 .flat_map(|v| v.to_array())
                 .any(|x| x.abs() > 1e-20 * of)
         };
@@ -315,56 +332,32 @@ impl PartitionedRail {
         let right_start = (0..rows)
             .find(|&r| significant(&right, r, of_right))
             .unwrap_or(rows);
-        let side = |sep: Option<usize>, k: usize| match sep {
-            Some(sep) if separator_bounds[sep] + k < separator_bounds[sep + 1] => {
-                separator_bounds[sep] + k
-            }
-            _ => ns,
-        };
-        let above = std::array::from_fn(|k| std::array::from_fn(|p| side(p.checked_sub(1), k)));
-        let below =
-            std::array::from_fn(|k| std::array::from_fn(|p| side((p + 1 < LANES).then_some(p), k)));
         let gravity: Vec<LaneVector> = (0..rows)
-            .map(|r| {
-                LaneVector::from(std::array::from_fn::<f64, LANES, _>(|p| {
-                    structure.gravity_load[starts[p] + r]
-                }))
-            })
+            .map(|r| lane_vector(&|p| structure.gravity_load[starts[p] + r]))
             .collect();
-        let su: Vec<f64> = separator_rows.iter().map(|&i| u0[i]).collect();
+        let at_separators =
+            |values: &[f64]| separators(&|p, k| separator_row(p, k).map_or(0.0, |i| values[i]));
         Ok(Some(Self {
             lanes,
             rows,
-            s_load: separator_rows
-                .iter()
-                .map(|&i| structure.gravity_load[i])
-                .collect(),
             coefficients: c,
             time_step: settings.time_step(),
             gamma: settings.gamma(),
-            sv: vec![0.0; ns],
-            sa: vec![0.0; ns],
-            sp: vec![0.0; ns],
-            sq: vec![0.0; ns],
-            sx: vec![0.0; ns + 1],
-            su,
+            su: at_separators(u0),
+            sv: [LaneVector::ZERO; SEPARATOR_ROWS],
+            sa: [LaneVector::ZERO; SEPARATOR_ROWS],
+            s_load: at_separators(&structure.gravity_load),
             load: gravity.clone(),
             gravity,
-            coupled_slots,
-            couplings,
-            separator_rows_band,
+            first,
+            last,
+            band,
             schur_inverse,
             left_rows: 0..left_end,
             right_rows: right_start..rows,
-            above,
-            below,
-            rhs: vec![0.0; ns],
-            inputs_p: vec![LaneVector::ZERO; EDGE_ROWS + ns.div_ceil(LANES)],
-            inputs_q: vec![LaneVector::ZERO; EDGE_ROWS + ns.div_ceil(LANES)],
-            inputs_y: vec![LaneVector::ZERO; EDGE_ROWS + ns.div_ceil(LANES)],
             left,
             right,
-            x: vec![LaneVector::ZERO; rows + ns.div_ceil(LANES)],
+            x: vec![LaneVector::ZERO; rows + SEPARATOR_ROWS],
             slots,
             advanced: false,
         }))
@@ -422,121 +415,149 @@ impl PartitionedRail {
 
     #[inline(always)]
     fn predict_and_solve_with<O: LaneOps>(&mut self, o: O) {
-        let s = Scalar;
-        let c = self.coefficients;
-        // The separators' inputs, and their couplings into the lanes' loads.
-        for k in 0..self.su.len() {
-            (self.sp[k], self.sq[k]) = product_inputs(s, c, self.su[k], self.sv[k], self.sa[k]);
+        // (Loops and functions, not closures: a closure is not compiled with this function's
+        // instruction set.)
+        let v = as_lanes::<O>;
+        let mut cv = [o.zero(); 6];
+        for (cv, &c) in cv.iter_mut().zip(&self.coefficients) {
+            *cv = o.splat(c);
         }
-        {
-            let load: &mut [f64] = bytemuck::cast_slice_mut(&mut self.load);
-            let gravity: &[f64] = bytemuck::cast_slice(&self.gravity);
-            for &slot in &self.coupled_slots {
-                load[slot] = gravity[slot];
-            }
-            for &(slot, k, m, d) in &self.couplings {
-                load[slot] = d.mul_add(self.sq[k], m.mul_add(self.sp[k], load[slot]));
-            }
+        // The separators' inputs, and their couplings into the lanes' edge rows' loads.
+        let mut sp = [LaneVector::ZERO; SEPARATOR_ROWS];
+        let mut sq = [LaneVector::ZERO; SEPARATOR_ROWS];
+        for k in 0..SEPARATOR_ROWS {
+            let (p, q) = product_inputs(o, cv, v(self.su[k]), v(self.sv[k]), v(self.sa[k]));
+            (sp[k], sq[k]) = (bytemuck::cast(p), bytemuck::cast(q));
+        }
+        let mut sp_above = [LaneVector::ZERO; SEPARATOR_ROWS];
+        let mut sq_above = [LaneVector::ZERO; SEPARATOR_ROWS];
+        for k in 0..SEPARATOR_ROWS {
+            (sp_above[k], sq_above[k]) = (from_above(sp[k]), from_above(sq[k]));
         }
         let rows = self.rows;
+        for e in 0..3 {
+            let (mut first, mut last) = (v(self.gravity[e]), v(self.gravity[rows - 3 + e]));
+            for k in 0..SEPARATOR_ROWS {
+                let (m, d) = self.first[e][k];
+                first = o.mul_add(v(m), v(sp_above[k]), first);
+                first = o.mul_add(v(d), v(sq_above[k]), first);
+                let (m, d) = self.last[e][k];
+                last = o.mul_add(v(m), v(sp[k]), last);
+                last = o.mul_add(v(d), v(sq[k]), last);
+            }
+            self.load[e] = bytemuck::cast(first);
+            self.load[rows - 3 + e] = bytemuck::cast(last);
+        }
         if self.advanced {
             self.lanes
                 .advance_and_solve(&self.load, &mut self.x[..rows]);
         } else {
             self.lanes.solve(&self.load, &mut self.x[..rows]);
         }
-        // The separators' right-hand side, less the partitions' part.
-        // (Loops, not closures: a closure is not compiled with this function's instruction set.)
-        let (u, v, a) = self.lanes.state();
-        let mut cv = [o.zero(); 6];
-        for (cv, &c) in cv.iter_mut().zip(&c) {
-            *cv = o.splat(c);
-        }
-        let ns = self.rhs.len();
-        let at_separators = EDGE_ROWS * LANES..EDGE_ROWS * LANES + ns;
-        bytemuck::cast_slice_mut::<_, f64>(&mut self.inputs_p)[at_separators.clone()]
-            .copy_from_slice(&self.sp);
-        bytemuck::cast_slice_mut::<_, f64>(&mut self.inputs_q)[at_separators]
-            .copy_from_slice(&self.sq);
-        {
-            let p: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.inputs_p);
-            let q: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.inputs_q);
-            let y: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.inputs_y);
-            let x: &[O::V] = bytemuck::cast_slice(&self.x[..rows]);
-            for e in 0..EDGE_ROWS {
-                let r = if e < 3 { e } else { rows + e - 6 };
-                let state: [O::V; 3] = [u[r], v[r], a[r]].map(bytemuck::cast);
-                (p[e], q[e]) = product_inputs(o, cv, state[0], state[1], state[2]);
-                y[e] = x[r];
+        // The separators' neighbours' inputs `p`, `q` and partial solution `y` (zero at the
+        // separators), in the rail's order, at the separator's lane.
+        let (u, vel, a) = self.lanes.state();
+        let mut np = [o.zero(); NEIGHBOURS];
+        let mut nq = [o.zero(); NEIGHBOURS];
+        let mut ny = [o.zero(); NEIGHBOURS];
+        for t in 0..3 {
+            for (t, r, shift) in [(t, rows - 3 + t, false), (7 + t, t, true)] {
+                let state = [u[r], vel[r], a[r]];
+                let (state, y) = if shift {
+                    let [u, vel, a] = state;
+                    (
+                        [from_below(u), from_below(vel), from_below(a)],
+                        from_below(self.x[r]),
+                    )
+                } else {
+                    (state, self.x[r])
+                };
+                (np[t], nq[t]) = product_inputs(o, cv, v(state[0]), v(state[1]), v(state[2]));
+                ny[t] = v(y);
             }
         }
-        let ip: &[f64] = bytemuck::cast_slice(&self.inputs_p);
-        let iq: &[f64] = bytemuck::cast_slice(&self.inputs_q);
-        let iy: &[f64] = bytemuck::cast_slice(&self.inputs_y);
-        for (k, (sources, m, d, khat)) in self.separator_rows_band.iter().enumerate() {
-            // Three sums side by side, not one chain of 21 operations.
-            let (mut fm, mut fc, mut fk) = (self.s_load[k], 0.0, 0.0);
-            for t in 0..7 {
-                let j = sources[t];
-                fm = m[t].mul_add(ip[j], fm);
-                fc = d[t].mul_add(iq[j], fc);
-                fk = khat[t].mul_add(iy[j], fk);
-            }
-            self.rhs[k] = (fm + fc) - fk;
-        }
-        let mut sums = [o.zero(); SCHUR_VECTORS];
-        for (column, &b) in self.schur_inverse.iter().zip(&self.rhs) {
-            let b = o.splat(b);
-            for (sum, &s) in sums.iter_mut().zip(column) {
-                *sum = o.mul_add(bytemuck::cast(s), b, *sum);
-            }
-        }
-        let sums: &[f64] = bytemuck::cast_slice(&sums);
-        self.sx[..ns].copy_from_slice(&sums[..ns]);
-        // x_p = y_p − Z_p x_s.
-        let mut xl = [o.zero(); SEPARATOR_ROWS];
-        let mut xr = [o.zero(); SEPARATOR_ROWS];
         for k in 0..SEPARATOR_ROWS {
-            let (mut above, mut below) = ([0.0; LANES], [0.0; LANES]);
-            for p in 0..LANES {
-                above[p] = self.sx[self.above[k][p]];
-                below[p] = self.sx[self.below[k][p]];
-            }
-            (xl[k], xr[k]) = (bytemuck::cast(above), bytemuck::cast(below));
+            (np[3 + k], nq[3 + k]) = (v(sp[k]), v(sq[k]));
         }
-        let left: &[O::V] = bytemuck::cast_slice(&self.left);
-        let right: &[O::V] = bytemuck::cast_slice(&self.right);
-        let x: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.x[..rows]);
-        subtract_spike(o, x, left, xl, self.left_rows.clone());
-        subtract_spike(o, x, right, xr, self.right_rows.clone());
-        let tail: &mut [f64] = bytemuck::cast_slice_mut(&mut self.x[rows..]);
-        tail[..ns].copy_from_slice(&self.sx[..ns]);
+        // The separators' right-hand side, less the partitions' part: three sums side by
+        // side, not one chain.
+        let mut rhs = [LaneVector::ZERO; SEPARATOR_ROWS];
+        for (k, rhs) in rhs.iter_mut().enumerate() {
+            let (mut fm, mut fc, mut fk) = (v(self.s_load[k]), o.zero(), o.zero());
+            for t in 0..NEIGHBOURS {
+                let (m, d, khat) = self.band[k][t];
+                fm = o.mul_add(v(m), np[t], fm);
+                fc = o.mul_add(v(d), nq[t], fc);
+                if !(3..7).contains(&t) {
+                    fk = o.mul_add(v(khat), ny[t], fk);
+                }
+            }
+            *rhs = bytemuck::cast(o.sub(o.add(fm, fc), fk));
+        }
+        let rhs: &[f64] = bytemuck::cast_slice(&rhs);
+        let mut sx = [o.zero(); SEPARATOR_ROWS];
+        for (source, column) in &self.schur_inverse {
+            let b = o.splat(rhs[*source]);
+            for (sum, &s) in sx.iter_mut().zip(column) {
+                *sum = o.mul_add(v(s), b, *sum);
+            }
+        }
+        // x_p = y_p − Z_p x_s.
+        let mut sx_above = [o.zero(); SEPARATOR_ROWS];
+        for k in 0..SEPARATOR_ROWS {
+            sx_above[k] = v(from_above(bytemuck::cast(sx[k])));
+        }
+        let (x, tail) = self.x.split_at_mut(rows);
+        let x: &mut [O::V] = bytemuck::cast_slice_mut(x);
+        subtract_spike(o, x, &self.left, sx_above, self.left_rows.clone());
+        subtract_spike(o, x, &self.right, sx, self.right_rows.clone());
+        for (tail, &sx) in tail.iter_mut().zip(&sx) {
+            *tail = bytemuck::cast(sx);
+        }
     }
 
     /// Accepts [`Self::solution`] as the new displacement, as [`NewmarkSystem::advance`]
     /// (the lanes' rows are corrected inside the next step).
     pub fn advance_in_place(&mut self) {
         #[cfg(target_arch = "x86_64")]
-        if crate::linalg::has_fma() {
+        if let Some(o) = Avx512::detect() {
+            #[target_feature(enable = "avx512f,fma")]
+            fn with(this: &mut PartitionedRail, o: Avx512) {
+                this.advance_with(o);
+            }
+            // SAFETY: the processor has AVX-512F (and so FMA).
+            return unsafe { with(self, o) };
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(o) = Avx::detect() {
             #[target_feature(enable = "avx,fma")]
-            fn with(this: &mut PartitionedRail) {
-                this.advance_with();
+            fn with(this: &mut PartitionedRail, o: Avx) {
+                this.advance_with(o);
             }
             // SAFETY: the processor has AVX and FMA.
-            return unsafe { with(self) };
+            return unsafe { with(self, o) };
         }
-        self.advance_with();
+        self.advance_with(Portable);
     }
 
     #[inline(always)]
-    fn advance_with(&mut self) {
-        let u1: &[f64] = bytemuck::cast_slice(&self.x[self.rows..]);
-        let c = self.coefficients;
-        let steps = (self.time_step, self.gamma, 1.0 - self.gamma);
-        for k in 0..self.su.len() {
-            let state = (self.su[k], self.sv[k], self.sa[k]);
-            (self.sv[k], self.sa[k]) = corrected(Scalar, c, steps, state, u1[k]);
-            self.su[k] = u1[k];
+    fn advance_with<O: LaneOps>(&mut self, o: O) {
+        let v = as_lanes::<O>;
+        let mut cv = [o.zero(); 6];
+        for (cv, &c) in cv.iter_mut().zip(&self.coefficients) {
+            *cv = o.splat(c);
+        }
+        let steps = (
+            o.splat(self.time_step),
+            o.splat(self.gamma),
+            o.splat(1.0 - self.gamma),
+        );
+        for k in 0..SEPARATOR_ROWS {
+            let u1 = self.x[self.rows + k];
+            let state = (v(self.su[k]), v(self.sv[k]), v(self.sa[k]));
+            let (v1, a1) = corrected(o, cv, steps, state, v(u1));
+            (self.sv[k], self.sa[k]) = (bytemuck::cast(v1), bytemuck::cast(a1));
+            self.su[k] = u1;
         }
         self.advanced = true;
     }
@@ -548,18 +569,18 @@ impl PartitionedRail {
 fn subtract_spike<O: LaneOps>(
     o: O,
     x: &mut [O::V],
-    z: &[O::V],
+    z: &[Separators],
     xs: [O::V; SEPARATOR_ROWS],
     rows: std::ops::Range<usize>,
 ) {
-    for r in rows {
-        let z = &z[r * SEPARATOR_ROWS..(r + 1) * SEPARATOR_ROWS];
+    for (x, z) in x[rows.clone()].iter_mut().zip(&z[rows]) {
+        let z: [O::V; SEPARATOR_ROWS] = bytemuck::cast(*z);
         // Two chains, not one: the rows' sums are short, their latency would show.
-        let (mut even, mut odd) = (x[r], o.mul(z[1], xs[1]));
+        let (mut even, mut odd) = (*x, o.mul(z[1], xs[1]));
         even = o.mul_sub(even, z[0], xs[0]);
         even = o.mul_sub(even, z[2], xs[2]);
         odd = o.mul_add(z[3], xs[3], odd);
-        x[r] = o.sub(even, odd);
+        *x = o.sub(even, odd);
     }
 }
 

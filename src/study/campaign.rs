@@ -744,19 +744,34 @@ mod tests {
     /// before its first simulation. (That an unset flag changes nothing is the solver's test,
     /// `a_cancelled_run_stops_at_the_first_check`, and the objective's: `run` is this function
     /// with an unset flag, so comparing the two could not fail.)
+    ///
+    /// The campaign notes its first stage once the box corners are simulated, so a cancelled
+    /// one notes nothing; and it takes a small part of the whole campaign's time (its 10-odd
+    /// simulations). The factor is 5, not 20 as until session 21: single runs got faster
+    /// (issue 12: a run alone solves its rail in the SIMD lanes), the whole campaign with them
+    /// (68 ms against 4 ms for the cancelled call, once, with another process on the machine:
+    /// a failure at 20), while the parsing and validation before the first check did not; a
+    /// cancel that did not stop the campaign takes the whole time.
     #[test]
     fn a_cancelled_campaign_stops_before_simulating() {
         let spec = small_spec();
         let started = std::time::Instant::now();
         run(&spec, &NoProgress).unwrap();
         let whole = started.elapsed();
+        let cancel = AtomicBool::new(true);
+        let progress = CancelOnNote {
+            cancel: &cancel,
+            notes: Default::default(),
+        };
         let started = std::time::Instant::now();
-        let err = run_cancellable(&spec, &NoProgress, &AtomicBool::new(true)).unwrap_err();
+        let err = run_cancellable(&spec, &progress, &cancel).unwrap_err();
         let cancelled = started.elapsed();
         assert!(matches!(err, StudyError::Cancelled), "{err}");
         assert!(!err.is_input_error());
+        let notes = progress.notes.into_inner().unwrap();
+        assert!(notes.is_empty(), "{notes:?}");
         assert!(
-            cancelled * 20 < whole,
+            cancelled * 5 < whole,
             "cancelled in {cancelled:?}, the whole campaign took {whole:?}"
         );
     }
