@@ -151,29 +151,11 @@ impl UnitResponse {
             RailLayout::Slots(slots) => {
                 let slots = &slots[rows.clone()];
                 if self.term_count == 4 {
-                    // The same arithmetic, at the places of the rows: 8 rows' increments
-                    // at a time (independent, so they go in vector registers), then stored
-                    // one by one (the places are a lane apart).
+                    // The same arithmetic, at the places of the rows.
                     let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
-                    let term = |a: f64, b: f64, c: f64, d: f64| {
-                        f * (((0.0 + w0 * a) + w1 * b) + w2 * c + w3 * d)
-                    };
-                    let full = slots.len() - slots.len() % 8;
-                    for (b, slots) in slots[..full].chunks_exact(8).enumerate() {
-                        let at = |c: &[f64]| -> [f64; 8] {
-                            c[b * 8..b * 8 + 8].try_into().expect("8 rows")
-                        };
-                        let (a0, a1, a2, a3) = (at(c0), at(c1), at(c2), at(c3));
-                        let mut add = [0.0; 8];
-                        for i in 0..8 {
-                            add[i] = term(a0[i], a1[i], a2[i], a3[i]);
-                        }
-                        for (&slot, &add) in slots.iter().zip(&add) {
-                            out[slot] += add;
-                        }
-                    }
-                    for (i, &slot) in slots.iter().enumerate().skip(full) {
-                        out[slot] += term(c0[i], c1[i], c2[i], c3[i]);
+                    let columns = c0.iter().zip(c1).zip(c2).zip(c3);
+                    for (&slot, (((&a, &b), &c), &d)) in slots.iter().zip(columns) {
+                        out[slot] += f * (((0.0 + w0 * a) + w1 * b) + w2 * c + w3 * d);
                     }
                 } else {
                     for (i, &slot) in rows.clone().zip(slots) {
