@@ -392,25 +392,46 @@ impl PartitionedRail {
 
     /// `K̂⁻¹ r̂` for the constant loads, into [`Self::solution`]. Allocates nothing.
     pub fn predict_and_solve_in_place(&mut self) {
+        self.dispatch::<false>();
+    }
+
+    /// Accepts [`Self::solution`] as the new displacement, as [`NewmarkSystem::advance`]
+    /// (the lanes' rows are corrected inside the next step).
+    pub fn advance_in_place(&mut self) {
+        self.dispatch::<true>();
+    }
+
+    /// [`Self::advance_with`] (`ADVANCE`) or [`Self::predict_and_solve_with`] with the widest
+    /// lane arithmetic the processor has.
+    fn dispatch<const ADVANCE: bool>(&mut self) {
         #[cfg(target_arch = "x86_64")]
         if let Some(o) = Avx512::detect() {
             #[target_feature(enable = "avx512f,fma")]
-            fn with(this: &mut PartitionedRail, o: Avx512) {
-                this.predict_and_solve_with(o);
+            fn with<const ADVANCE: bool>(this: &mut PartitionedRail, o: Avx512) {
+                this.step_with::<_, ADVANCE>(o);
             }
             // SAFETY: the processor has AVX-512F (and so FMA).
-            return unsafe { with(self, o) };
+            return unsafe { with::<ADVANCE>(self, o) };
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(o) = Avx::detect() {
             #[target_feature(enable = "avx,fma")]
-            fn with(this: &mut PartitionedRail, o: Avx) {
-                this.predict_and_solve_with(o);
+            fn with<const ADVANCE: bool>(this: &mut PartitionedRail, o: Avx) {
+                this.step_with::<_, ADVANCE>(o);
             }
             // SAFETY: the processor has AVX and FMA.
-            return unsafe { with(self, o) };
+            return unsafe { with::<ADVANCE>(self, o) };
         }
-        self.predict_and_solve_with(Portable);
+        self.step_with::<_, ADVANCE>(Portable);
+    }
+
+    #[inline(always)]
+    fn step_with<O: LaneOps, const ADVANCE: bool>(&mut self, o: O) {
+        if ADVANCE {
+            self.advance_with(o);
+        } else {
+            self.predict_and_solve_with(o);
+        }
     }
 
     #[inline(always)]
@@ -514,30 +535,6 @@ impl PartitionedRail {
         for (tail, &sx) in tail.iter_mut().zip(&sx) {
             *tail = bytemuck::cast(sx);
         }
-    }
-
-    /// Accepts [`Self::solution`] as the new displacement, as [`NewmarkSystem::advance`]
-    /// (the lanes' rows are corrected inside the next step).
-    pub fn advance_in_place(&mut self) {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(o) = Avx512::detect() {
-            #[target_feature(enable = "avx512f,fma")]
-            fn with(this: &mut PartitionedRail, o: Avx512) {
-                this.advance_with(o);
-            }
-            // SAFETY: the processor has AVX-512F (and so FMA).
-            return unsafe { with(self, o) };
-        }
-        #[cfg(target_arch = "x86_64")]
-        if let Some(o) = Avx::detect() {
-            #[target_feature(enable = "avx,fma")]
-            fn with(this: &mut PartitionedRail, o: Avx) {
-                this.advance_with(o);
-            }
-            // SAFETY: the processor has AVX and FMA.
-            return unsafe { with(self, o) };
-        }
-        self.advance_with(Portable);
     }
 
     #[inline(always)]
