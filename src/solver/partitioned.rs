@@ -616,7 +616,49 @@ mod tests {
     /// first step.
     #[test]
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
-        let rail = RailModel::vertical_from_case(&Case::reference()).unwrap();
+        let (first, ours, rounding) = agreement(&Case::reference());
+        assert!(first < 1e-15, "one step: {first:e}");
+        // Measured: 1.5e-12, and 3.4e-12 from the other end.
+        assert!(
+            ours <= rounding,
+            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
+        );
+    }
+
+    /// The same on rails cut otherwise (the reference rail's 602 rows give 5 separators of 4
+    /// rows and 2 of 3): all 7 of 4 rows (no zero row in the separator layout), 1 of 4 rows
+    /// and 3 of 4, with partitions of 26–31 rows. (`n = 2 (spans · elements + 1)` rows, so
+    /// `(n − 21) mod 8`, the number of 4-row separators, is odd.)
+    #[test]
+    fn partitioned_steps_agree_on_rails_with_other_separators() {
+        let mut fours = Vec::new();
+        for spans in [13, 14, 15] {
+            let mut tree = crate::case::CaseTree::reference();
+            for set in [
+                format!("line.n_spans={spans}"),
+                "line.elements_per_span=9".into(),
+                "evaluation.first_span=1".into(),
+                "evaluation.last_span=2".into(),
+            ] {
+                tree.set_assignment(&set).unwrap();
+            }
+            let case = tree.build().unwrap();
+            let n = 2 * (spans * 9 + 1);
+            fours.push((n - 3 * (LANES - 1)) % LANES);
+            let (first, ours, rounding) = agreement(&case);
+            assert!(first < 1e-15, "{spans} spans, one step: {first:e}");
+            assert!(
+                ours <= rounding,
+                "{spans} spans, 400 steps: {ours:e}, against {rounding:e} from the other end"
+            );
+        }
+        assert_eq!(fours, [7, 1, 3]);
+    }
+
+    /// One step's and 400 steps' largest difference from the sequential solve, and the
+    /// difference of the sequential solve of the rail numbered from its other end.
+    fn agreement(case: &Case) -> (f64, f64, f64) {
+        let rail = RailModel::vertical_from_case(case).unwrap();
         let s = &rail.structure;
         let n = s.mass.size();
         let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
@@ -682,14 +724,9 @@ mod tests {
             )
         };
         let first = difference(&sequential(s, u0.clone(), 1), &partitioned(1));
-        assert!(first < 1e-15, "one step: {first:e}");
         let reference = sequential(s, u0.clone(), 400);
         let rounding = difference(&reference, &from_the_other_end(400));
         let ours = difference(&reference, &partitioned(400));
-        // Measured: 1.5e-12, and 3.4e-12 from the other end.
-        assert!(
-            ours <= rounding,
-            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
-        );
+        (first, ours, rounding)
     }
 }
