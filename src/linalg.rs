@@ -75,6 +75,17 @@ impl BandMatrix {
         self.slot(i, j).map_or(0.0, |s| self.rows[s])
     }
 
+    /// The diagonal block of rows and columns `range`, with the same half-bandwidth.
+    pub fn block(&self, range: std::ops::Range<usize>) -> BandMatrix {
+        let mut out = BandMatrix::zeros(range.len(), self.bandwidth);
+        for i in range.clone() {
+            for j in range.start.max(i.saturating_sub(self.bandwidth))..=i {
+                out.add(i - range.start, j - range.start, self.get(i, j));
+            }
+        }
+        out
+    }
+
     /// Adds `value` to entries `(i, j)` and `(j, i)` (one stored value).
     ///
     /// # Panics

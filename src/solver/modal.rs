@@ -39,19 +39,6 @@ fn frequencies(stiffness: &BandMatrix, mass: &BandMatrix) -> Result<Vec<f64>, So
         .collect())
 }
 
-fn block(m: &BandMatrix, range: std::ops::Range<usize>) -> BandMatrix {
-    let mut out = BandMatrix::zeros(range.len(), m.bandwidth());
-    for i in range.clone() {
-        for j in range.start.max(i.saturating_sub(m.bandwidth()))..=i {
-            let v = m.get(i, j);
-            if v != 0.0 {
-                out.add(i - range.start, j - range.start, v);
-            }
-        }
-    }
-    out
-}
-
 /// All modes of the rail on its supports, lowest first.
 pub fn rail_modes(rail: &RailModel) -> Result<Vec<Mode>, SolveError> {
     let s = &rail.structure;
@@ -66,7 +53,7 @@ pub fn rail_modes(rail: &RailModel) -> Result<Vec<Mode>, SolveError> {
             if range.is_empty() {
                 continue;
             }
-            let f = frequencies(&block(&s.stiffness, range.clone()), &block(&s.mass, range))?;
+            let f = frequencies(&s.stiffness.block(range.clone()), &s.mass.block(range))?;
             modes.extend(
                 f.into_iter()
                     .map(|frequency_hz| Mode { frequency_hz, kind }),

@@ -21,8 +21,8 @@ use crate::linalg::has_fma;
 #[cfg(target_arch = "x86_64")]
 use crate::linalg::{Avx, Avx512};
 use crate::linalg::{
-    BandLdlt, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, Scalar,
-    LANES,
+    BandLdlt, BandMatrix, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs,
+    Scalar, LANES,
 };
 
 /// Validated Newmark parameters.
@@ -34,6 +34,15 @@ pub struct NewmarkSettings {
 }
 
 impl NewmarkSettings {
+    /// The effective matrix `K̂ = K + a₀M + a₁C` of `structure`.
+    pub fn effective_matrix(&self, structure: &Structure) -> BandMatrix {
+        let c = self.coefficients();
+        structure
+            .stiffness
+            .linear_combination(1.0, &structure.mass, c[0])
+            .linear_combination(1.0, &structure.damping, c[1])
+    }
+
     /// Average acceleration (`γ = ½`, `β = ¼`) with time step `time_step` \[s\] (> 0).
     pub fn average_acceleration(time_step: f64) -> Result<Self, SolveError> {
         Self::new(time_step, 0.5, 0.25)
@@ -132,11 +141,7 @@ impl<'s> NewmarkSystem<'s> {
         acceleration: Vec<f64>,
     ) -> Result<Self, SolveError> {
         let c = settings.coefficients();
-        let matrix = structure
-            .stiffness
-            .linear_combination(1.0, &structure.mass, c[0])
-            .linear_combination(1.0, &structure.damping, c[1]);
-        let effective = matrix.factorize()?;
+        let effective = settings.effective_matrix(structure).factorize()?;
         let n = displacement.len();
         Ok(Self {
             structure,

@@ -149,25 +149,13 @@ impl PartitionedRail {
         }
         debug_assert_eq!(next, n);
         let c = settings.coefficients();
-        let effective = structure
-            .stiffness
-            .linear_combination(1.0, &structure.mass, c[0])
-            .linear_combination(1.0, &structure.damping, c[1]);
-        let sub = |m: &BandMatrix, s: usize| {
-            let mut out = BandMatrix::zeros(rows, 3);
-            for i in 0..rows {
-                for j in i.saturating_sub(3)..=i {
-                    out.add(i, j, m.get(s + i, s + j));
-                }
-            }
-            out
-        };
+        let effective = settings.effective_matrix(structure);
         let parts: Vec<Structure> = starts
             .iter()
             .map(|&s| Structure {
-                mass: sub(&structure.mass, s),
-                damping: sub(&structure.damping, s),
-                stiffness: sub(&structure.stiffness, s),
+                mass: structure.mass.block(s..s + rows),
+                damping: structure.damping.block(s..s + rows),
+                stiffness: structure.stiffness.block(s..s + rows),
                 gravity_load: structure.gravity_load[s..s + rows].to_vec(),
             })
             .collect();
@@ -204,13 +192,6 @@ impl PartitionedRail {
         for (j, &i) in separator_rows.iter().enumerate() {
             slots[i] = rows * LANES + flat(sep_of[j]);
         }
-        let entry = |m: &BandMatrix, i: usize, j: usize| {
-            if i.abs_diff(j) <= 3 {
-                m.get(i, j)
-            } else {
-                0.0
-            }
-        };
         let lane_vector =
             |f: &dyn Fn(usize) -> f64| LaneVector::from(std::array::from_fn::<f64, LANES, _>(f));
         let separators = |f: &dyn Fn(usize, usize) -> f64| -> Separators {
@@ -218,10 +199,8 @@ impl PartitionedRail {
         };
         // The partitions' edge rows and the separators they neighbour.
         let coupling = |i: usize, j: Option<usize>| match j {
-            Some(j) => (
-                entry(&structure.mass, i, j),
-                entry(&structure.damping, i, j),
-            ),
+            // (Zero outside the band.)
+            Some(j) => (structure.mass.get(i, j), structure.damping.get(i, j)),
             None => (0.0, 0.0),
         };
         let couplings = |row: &dyn Fn(usize) -> usize,
@@ -246,7 +225,7 @@ impl PartitionedRail {
         let band = std::array::from_fn(|k| {
             std::array::from_fn(|t| {
                 let at = |m: &BandMatrix, p: usize| match (separator_row(p, k), neighbour(p, t)) {
-                    (Some(i), Some(j)) => entry(m, i, j),
+                    (Some(i), Some(j)) => m.get(i, j),
                     _ => 0.0,
                 };
                 (
