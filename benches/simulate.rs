@@ -256,7 +256,7 @@ fn rail_step_per_run(bencher: divan::Bencher, lanes: &str) {
             "alone_partitioned" => {
                 // In the lanes' numbering, as Interaction::run does.
                 parts.predict_and_solve_in_place();
-                parts.advance_in_place();
+                parts.advance_in_place(std::iter::empty());
             }
             "alone_apart" => {
                 one.predict_into(&s.gravity_load, &mut x);

@@ -49,6 +49,16 @@
 //! simulations agree to 3e-12): NN-GA ended at 4.524 instead of 4.554, EGO at 4.151 instead of
 //! 3.886.
 //!
+//! Regenerated again for issue 12 in session 22 (`tools/repin.sh`), when the partitioned rail
+//! of a run alone began to step Newmark's average acceleration in two vectors (`u`, `v`; the
+//! acceleration eliminated through the equation of motion, `solver::partitioned`'s module
+//! docs; the same scheme, other rounding). Studies are solved as before: the Sobol indices and
+//! the sweep did not change, to the byte. Against the session-20 pin: the statistics at most
+//! 9.7e-12 relative (the filtered minimum at 150 km/h, 36.3596404013 → 36.3596404009 N), σ at
+//! most 3.8e-12; the converged default's at most 8.0e-12 (its filtered minimum at 150 km/h);
+//! the designs' objectives 1.5e-12; DIRECT's optimum 2.8e-12. NN-GA's and EGO's searches took
+//! other paths again: NN-GA ended at 4.554 instead of 4.524, EGO at 4.351 instead of 4.151.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change

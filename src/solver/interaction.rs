@@ -401,7 +401,7 @@ impl Interaction {
             parts.predict_and_solve_in_place();
             let (rail_free, slots) = parts.solution();
             train.step(step, &rail, rail_free, RailLayout::Slots(slots))?;
-            parts.advance_in_place();
+            parts.advance_in_place(train.contact_loads());
         }
         Ok(train.finish())
     }
@@ -780,6 +780,20 @@ impl<'a> Train<'a> {
             }
         }
         Ok(())
+    }
+
+    /// The loads of the last step's contact forces on the rail's DOFs, `(row, f · N(x))`:
+    /// what their unit responses added to the rail's displacement.
+    fn contact_loads(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let np = self.interaction.collectors.len();
+        self.at[..np]
+            .iter()
+            .zip(&self.forces)
+            .flat_map(|((eqs, weights), &f)| {
+                eqs.iter()
+                    .zip(weights)
+                    .filter_map(move |(eq, &w)| eq.map(|e| (e, f * w)))
+            })
     }
 
     /// The histories, once the run has ended.

@@ -360,11 +360,6 @@ impl NewmarkLanes {
         self.band.size()
     }
 
-    /// The lanes' displacements, velocities and accelerations, by rows.
-    pub(crate) fn state(&self) -> (&[LaneVector], &[LaneVector], &[LaneVector]) {
-        (&self.displacement, &self.velocity, &self.acceleration)
-    }
-
     /// Whether the lanes' matrices are the same bits, stored once (see [`LaneBand`]).
     pub fn is_shared(&self) -> bool {
         self.band.is_shared()

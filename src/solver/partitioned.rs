@@ -4,22 +4,39 @@
 //!
 //! With the band's half-width 3, removing 3 consecutive rows decouples the rows above from
 //! those below. For `K̂ x = f` ordered as partitions `p` and separators `s`:
-//! * `y_p = K̂_pp⁻¹ f_p` in lane `p` ([`NewmarkLanes`]: each partition is a lane's system; the
+//! * `y_p = K̂_pp⁻¹ f_p` in lane `p` ([`LaneBand`]: each partition is a lane's system; the
 //!   couplings of its first and last 3 rows to the separators' inputs enter as loads);
 //! * `x_s = S⁻¹ (f_s − Σ_p K̂_sp y_p)` with the Schur complement `S = K̂_ss − Σ_p K̂_sp Z_p`,
 //!   `Z_p = K̂_pp⁻¹ K̂_ps` (constant, computed once; `S` is inverted once);
 //! * `x_p = y_p − Z_p x_s` (4 multiply-adds per separator, on the rows where `Z_p` is not
 //!   negligible).
 //!
+//! The partitions step Newmark's schemes with `γ = 2β` (average acceleration among them) in
+//! two vectors, displacement `u` and velocity `v`, instead of three. With the equation of
+//! motion at step `n`, `M a_n = f_n − C v_n − K u_n`, the predictor's right-hand side
+//! `f_{n+1} + M (a₀u + a₂v + a₃a) + C (a₁u + a₄v + a₅a)` is
+//! `f_{n+1} + a₃ f_n + P u_n + Q v_n`, `P = a₀M + a₁C − a₃K`, `Q = a₂M + (1 − a₃)C` (the
+//! `a₅ C a` term is zero when `γ = 2β`), and the corrector is `v_{n+1} = (2/Δt)(u_{n+1} − u_n) − v_n`
+//! (subtract Newmark's two updates). Still one product with two matrices per row, but neither
+//! the six multiply-adds of its inputs nor the acceleration's load and store: 7–8 % less
+//! time per run (session 22). Its price: the loads of the step before beyond the constant ones
+//! (the contact forces) are handed over with each new displacement
+//! ([`PartitionedRail::advance_in_place`]); `f_0 = K u₀` (at rest, `v₀ = a₀ = 0`), so the
+//! first step is Newmark's. Other `γ, β` are solved sequentially.
+//!
 //! The operations are not those of [`NewmarkSystem`]'s sequential solve, so the results agree
 //! with it to rounding, not bit for bit.
 
-use super::newmark::{corrected, product_inputs, NewmarkLanes, NewmarkSettings, NewmarkSystem};
+use super::newmark::NewmarkSettings;
+#[cfg(any(doc, test))]
+use super::newmark::NewmarkSystem;
 use super::SolveError;
 use crate::assembly::Structure;
 #[cfg(target_arch = "x86_64")]
 use crate::linalg::{Avx, Avx512};
-use crate::linalg::{BandMatrix, LaneOps, LaneVector, Portable, LANES};
+use crate::linalg::{
+    BandMatrix, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, LANES,
+};
 
 /// Most rows of a separator.
 const SEPARATOR_ROWS: usize = 4;
@@ -40,28 +57,36 @@ type Separators = [LaneVector; SEPARATOR_ROWS];
 /// [`NewmarkSystem::advance`] do, with its solve spread over the lanes (module docs).
 #[derive(Debug, Clone)]
 pub struct PartitionedRail {
-    lanes: NewmarkLanes,
+    /// The partitions' `(P, Q)` and factors of `K̂`, and their state by rows.
+    band: LaneBand,
+    u: Vec<LaneVector>,
+    v: Vec<LaneVector>,
     /// Rows per partition.
     rows: usize,
-    coefficients: [f64; 6],
-    time_step: f64,
-    gamma: f64,
-    /// The separators' state, and their constant loads.
+    /// `2/Δt`, and `a₃`, the weight of the step before's loads.
+    rate: f64,
+    previous_weight: f64,
+    /// The separators' state.
     su: Separators,
     sv: Separators,
-    sa: Separators,
-    s_load: Separators,
-    /// The lanes' constant loads, and the loads of a step (the separators' couplings added).
-    gravity: Vec<LaneVector>,
+    /// The constant loads `(1 + a₃) g` of the lanes and the separators; those of the first
+    /// step, `g + a₃ K u₀`; the loads of a step (the separators' couplings and the step
+    /// before's contact forces added).
+    base: Vec<LaneVector>,
+    s_base: Separators,
+    initial: Vec<LaneVector>,
+    s_initial: Separators,
     load: Vec<LaneVector>,
-    /// `(M, C)` between each of the partitions' first 3 rows (`first[e][k]`, lane `p`) and
+    /// The step before's loads beyond the constant ones, `(place in x, a₃ × force [N])`.
+    forces: Vec<(usize, f64)>,
+    /// `(P, Q)` between each of the partitions' first 3 rows (`first[e][k]`, lane `p`) and
     /// row `k` of the separator above (zero for the first partition), and between their last
     /// 3 rows and the separator below (`last`).
     first: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
     last: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
-    /// `(M, C, K̂)` between separator row `k` and each of its [`NEIGHBOURS`]
+    /// `(P, Q, K̂)` between separator row `k` and each of its [`NEIGHBOURS`]
     /// (`band[k][t]`, separator layout; zero outside the band).
-    band: [[(LaneVector, LaneVector, LaneVector); NEIGHBOURS]; SEPARATOR_ROWS],
+    band_at_separators: [[(LaneVector, LaneVector, LaneVector); NEIGHBOURS]; SEPARATOR_ROWS],
     /// `S⁻¹` by columns in the rail's order of the separator rows: where that row's
     /// right-hand side is in the separator layout (flattened), and the column in it. A product
     /// of independent sums held in registers, where a solve would be two chains.
@@ -80,6 +105,35 @@ pub struct PartitionedRail {
     /// Where row `i` of the rail lives in `x` (flattened).
     slots: Vec<usize>,
     advanced: bool,
+}
+
+/// The two-vector Newmark update of one row of the lanes (module docs) and the inputs of its
+/// product, `(u, v)`, for [`LaneBand::product_and_solve`].
+struct TwoVectorUpdate<'a, O: LaneOps, const ADVANCE: bool> {
+    o: O,
+    rate: O::V,
+    u: &'a mut [O::V],
+    v: &'a mut [O::V],
+}
+
+impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for TwoVectorUpdate<'_, O, ADVANCE> {
+    #[inline(always)]
+    fn row(&mut self, j: usize, u1: O::V) -> (O::V, O::V) {
+        let (u, v) = (self.u[j], self.v[j]);
+        if ADVANCE {
+            let v1 = corrected(self.o, self.rate, (u, v), u1);
+            (self.u[j], self.v[j]) = (u1, v1);
+            (u1, v1)
+        } else {
+            (u, v)
+        }
+    }
+}
+
+/// The two-vector corrector, `v₁ = (2/Δt)(u₁ − u) − v` (`rate = 2/Δt`).
+#[inline(always)]
+fn corrected<O: LaneOps>(o: O, rate: O::V, (u, v): (O::V, O::V), u1: O::V) -> O::V {
+    o.sub(o.mul(rate, o.sub(u1, u)), v)
 }
 
 /// A lane vector as `O`'s registers.
@@ -110,8 +164,8 @@ fn from_below(v: LaneVector) -> LaneVector {
 
 impl PartitionedRail {
     /// The structure at rest at `u0` (as [`NewmarkSystem::at_rest`]); `None` when the rail is
-    /// too short to cut into [`LANES`] partitions of at least 8 rows or its half-bandwidth is
-    /// not 3.
+    /// too short to cut into [`LANES`] partitions of at least 8 rows, its half-bandwidth is
+    /// not 3, or the scheme's `γ ≠ 2β` (module docs).
     pub fn at_rest(
         structure: &Structure,
         settings: NewmarkSettings,
@@ -119,6 +173,10 @@ impl PartitionedRail {
     ) -> Result<Option<Self>, SolveError> {
         let n = u0.len();
         let b = structure.mass.bandwidth();
+        // (Exact for the schemes users choose: ½ = 2 · ¼.)
+        if settings.gamma() != 2.0 * settings.beta() {
+            return Ok(None);
+        }
         if b != 3 || structure.damping.bandwidth() != 3 || structure.stiffness.bandwidth() != 3 {
             return Ok(None);
         }
@@ -150,23 +208,33 @@ impl PartitionedRail {
         debug_assert_eq!(next, n);
         let c = settings.coefficients();
         let effective = settings.effective_matrix(structure);
-        let parts: Vec<Structure> = starts
+        // The two-vector form's matrices (module docs).
+        let (m, d, k) = (&structure.mass, &structure.damping, &structure.stiffness);
+        let p_matrix = m
+            .linear_combination(c[0], d, c[1])
+            .linear_combination(1.0, k, -c[3]);
+        let q_matrix = m.linear_combination(c[2], d, 1.0 - c[3]);
+        let products: Vec<BandPairOperator> = starts
             .iter()
-            .map(|&s| Structure {
-                mass: structure.mass.block(s..s + rows),
-                damping: structure.damping.block(s..s + rows),
-                stiffness: structure.stiffness.block(s..s + rows),
-                gravity_load: structure.gravity_load[s..s + rows].to_vec(),
+            .map(|&s| {
+                BandPairOperator::new(&p_matrix.block(s..s + rows), &q_matrix.block(s..s + rows))
             })
             .collect();
-        let systems: Vec<NewmarkSystem<'_>> = parts
+        let factors = starts
             .iter()
-            .zip(starts)
-            .map(|(part, s)| NewmarkSystem::at_rest(part, settings, u0[s..s + rows].to_vec()))
-            .collect::<Result<_, _>>()?;
-        let Some(lanes) = NewmarkLanes::new(std::array::from_fn(|p| &systems[p])) else {
+            .map(|&s| effective.block(s..s + rows).factorize())
+            .collect::<Result<Vec<_>, _>>()?;
+        let Some(band) = LaneBand::new(std::array::from_fn(|p| (&products[p], &factors[p]))) else {
             return Ok(None);
         };
+        // f₀ = K u₀: the loads the state at rest is in equilibrium with.
+        let f0: Vec<f64> = (0..n)
+            .map(|i| {
+                (i.saturating_sub(3)..(i + 4).min(n))
+                    .map(|j| k.get(i, j) * u0[j])
+                    .sum()
+            })
+            .collect();
         // Separator row `j` (in the rail's order) is row `k` of separator `p`: `(p, k)`.
         let ns = separator_rows.len();
         let sep_of: Vec<(usize, usize)> = (0..ns)
@@ -200,7 +268,7 @@ impl PartitionedRail {
         // The partitions' edge rows and the separators they neighbour.
         let coupling = |i: usize, j: Option<usize>| match j {
             // (Zero outside the band.)
-            Some(j) => (structure.mass.get(i, j), structure.damping.get(i, j)),
+            Some(j) => (p_matrix.get(i, j), q_matrix.get(i, j)),
             None => (0.0, 0.0),
         };
         let couplings = |row: &dyn Fn(usize) -> usize,
@@ -222,15 +290,15 @@ impl PartitionedRail {
             3..7 => separator_row(p, t - 3),
             _ => (p + 1 < LANES).then(|| starts[p + 1] + t - 7),
         };
-        let band = std::array::from_fn(|k| {
+        let band_at_separators = std::array::from_fn(|k| {
             std::array::from_fn(|t| {
                 let at = |m: &BandMatrix, p: usize| match (separator_row(p, k), neighbour(p, t)) {
                     (Some(i), Some(j)) => m.get(i, j),
                     _ => 0.0,
                 };
                 (
-                    lane_vector(&|p| at(&structure.mass, p)),
-                    lane_vector(&|p| at(&structure.damping, p)),
+                    lane_vector(&|p| at(&p_matrix, p)),
+                    lane_vector(&|p| at(&q_matrix, p)),
                     lane_vector(&|p| at(&effective, p)),
                 )
             })
@@ -244,7 +312,7 @@ impl PartitionedRail {
                 schur_dense[a][bb] = effective.get(i, j);
             }
         }
-        for (p, system) in systems.iter().enumerate() {
+        for (p, factor) in factors.iter().enumerate() {
             let s = starts[p];
             let sides = [
                 (p > 0).then(|| separator_bounds[p - 1]..separator_bounds[p]),
@@ -255,7 +323,7 @@ impl PartitionedRail {
                 for (k, sep) in range.clone().enumerate() {
                     let j = separator_rows[sep];
                     let mut z: Vec<f64> = (0..rows).map(|r| effective.get(s + r, j)).collect();
-                    system.solve_in_place(&mut z);
+                    factor.solve_in_place(&mut z);
                     let target = if side == 0 { &mut left } else { &mut right };
                     for r in 0..rows {
                         bytemuck::cast_mut::<_, [f64; LANES]>(&mut target[r][k])[p] = z[r];
@@ -311,26 +379,35 @@ impl PartitionedRail {
         let right_start = (0..rows)
             .find(|&r| significant(&right, r, of_right))
             .unwrap_or(rows);
-        let gravity: Vec<LaneVector> = (0..rows)
-            .map(|r| lane_vector(&|p| structure.gravity_load[starts[p] + r]))
-            .collect();
+        let lanes_of = |f: &dyn Fn(usize) -> f64| -> Vec<LaneVector> {
+            (0..rows)
+                .map(|r| lane_vector(&|p| f(starts[p] + r)))
+                .collect()
+        };
+        let g = &structure.gravity_load;
+        let base_of = |i: usize| (1.0 + c[3]) * g[i];
+        let initial_of = |i: usize| g[i] + c[3] * f0[i];
         let at_separators =
-            |values: &[f64]| separators(&|p, k| separator_row(p, k).map_or(0.0, |i| values[i]));
+            |f: &dyn Fn(usize) -> f64| separators(&|p, k| separator_row(p, k).map_or(0.0, f));
+        let initial = lanes_of(&initial_of);
         Ok(Some(Self {
-            lanes,
+            band,
+            u: lanes_of(&|i| u0[i]),
+            v: vec![LaneVector::ZERO; rows],
             rows,
-            coefficients: c,
-            time_step: settings.time_step(),
-            gamma: settings.gamma(),
-            su: at_separators(u0),
+            rate: 2.0 / settings.time_step(),
+            previous_weight: c[3],
+            su: at_separators(&|i| u0[i]),
             sv: [LaneVector::ZERO; SEPARATOR_ROWS],
-            sa: [LaneVector::ZERO; SEPARATOR_ROWS],
-            s_load: at_separators(&structure.gravity_load),
-            load: gravity.clone(),
-            gravity,
+            base: lanes_of(&base_of),
+            s_base: at_separators(&base_of),
+            s_initial: at_separators(&initial_of),
+            load: initial.clone(),
+            initial,
+            forces: Vec::with_capacity(64),
             first,
             last,
-            band,
+            band_at_separators,
             schur_inverse,
             left_rows: 0..left_end,
             right_rows: right_start..rows,
@@ -352,14 +429,18 @@ impl PartitionedRail {
         }
     }
 
-    /// Accepts `u₁`, in the rail's numbering, as the new displacement: a copy and
-    /// [`Self::advance_in_place`].
-    pub fn advance(&mut self, new_displacement: &[f64]) {
+    /// Accepts `u₁`, in the rail's numbering, as the new displacement, with the loads it
+    /// carries beyond the constant ones: a copy and [`Self::advance_in_place`].
+    pub fn advance(
+        &mut self,
+        new_displacement: &[f64],
+        loads: impl IntoIterator<Item = (usize, f64)>,
+    ) {
         let flat: &mut [f64] = bytemuck::cast_slice_mut(&mut self.x);
         for (&u, &slot) in new_displacement.iter().zip(&self.slots) {
             flat[slot] = u;
         }
-        self.advance_in_place();
+        self.advance_in_place(loads);
     }
 
     /// The solution of the last step, laid out as the lanes hold it, and where row `i` of the
@@ -369,14 +450,23 @@ impl PartitionedRail {
         (bytemuck::cast_slice_mut(&mut self.x), &self.slots)
     }
 
-    /// `K̂⁻¹ r̂` for the constant loads, into [`Self::solution`]. Allocates nothing.
+    /// `K̂⁻¹ r̂` for the constant loads and those handed over with the last displacement, into
+    /// [`Self::solution`]. Allocates nothing.
     pub fn predict_and_solve_in_place(&mut self) {
         self.dispatch::<false>();
     }
 
     /// Accepts [`Self::solution`] as the new displacement, as [`NewmarkSystem::advance`]
-    /// (the lanes' rows are corrected inside the next step).
-    pub fn advance_in_place(&mut self) {
+    /// (the lanes' rows are corrected inside the next step). `loads` are the loads `(rail
+    /// row, value [N])` beyond the constant ones that it carries: the contact forces on
+    /// their DOFs (`f · N(x)`), as added to the solution by their unit responses. The
+    /// two-vector form needs them at the next step (module docs); a displacement changed
+    /// without its loads would be taken for a free motion.
+    pub fn advance_in_place(&mut self, loads: impl IntoIterator<Item = (usize, f64)>) {
+        let weight = self.previous_weight;
+        self.forces.clear();
+        self.forces
+            .extend(loads.into_iter().map(|(i, f)| (self.slots[i], weight * f)));
         self.dispatch::<true>();
     }
 
@@ -418,81 +508,102 @@ impl PartitionedRail {
         // (Loops and functions, not closures: a closure is not compiled with this function's
         // instruction set.)
         let v = as_lanes::<O>;
-        let mut cv = [o.zero(); 6];
-        for (cv, &c) in cv.iter_mut().zip(&self.coefficients) {
-            *cv = o.splat(c);
-        }
-        // The separators' inputs, and their couplings into the lanes' edge rows' loads.
-        let mut sp = [LaneVector::ZERO; SEPARATOR_ROWS];
-        let mut sq = [LaneVector::ZERO; SEPARATOR_ROWS];
-        for k in 0..SEPARATOR_ROWS {
-            let (p, q) = product_inputs(o, cv, v(self.su[k]), v(self.sv[k]), v(self.sa[k]));
-            (sp[k], sq[k]) = (bytemuck::cast(p), bytemuck::cast(q));
-        }
-        let mut sp_above = [LaneVector::ZERO; SEPARATOR_ROWS];
-        let mut sq_above = [LaneVector::ZERO; SEPARATOR_ROWS];
-        for k in 0..SEPARATOR_ROWS {
-            (sp_above[k], sq_above[k]) = (from_above(sp[k]), from_above(sq[k]));
-        }
         let rows = self.rows;
+        // The step's own loads: the constant ones (the first step's), and the step before's
+        // contact forces.
+        let (own, s_own) = if self.advanced {
+            (&self.base, self.s_base)
+        } else {
+            (&self.initial, self.s_initial)
+        };
+        let mut s_load = s_own;
         for e in 0..3 {
-            let (mut first, mut last) = (v(self.gravity[e]), v(self.gravity[rows - 3 + e]));
+            (self.load[e], self.load[rows - 3 + e]) = (own[e], own[rows - 3 + e]);
+        }
+        {
+            let load: &mut [f64] = bytemuck::cast_slice_mut(&mut self.load);
+            let s_load: &mut [f64] = bytemuck::cast_slice_mut(&mut s_load);
+            for &(slot, f) in &self.forces {
+                match slot.checked_sub(rows * LANES) {
+                    None => load[slot] += f,
+                    Some(s) => s_load[s] += f,
+                }
+            }
+        }
+        // The separators' couplings into the lanes' edge rows' loads.
+        let (su, sv) = (self.su, self.sv);
+        let mut su_above = [LaneVector::ZERO; SEPARATOR_ROWS];
+        let mut sv_above = [LaneVector::ZERO; SEPARATOR_ROWS];
+        for k in 0..SEPARATOR_ROWS {
+            (su_above[k], sv_above[k]) = (from_above(su[k]), from_above(sv[k]));
+        }
+        for e in 0..3 {
+            let (mut first, mut last) = (v(self.load[e]), v(self.load[rows - 3 + e]));
             for k in 0..SEPARATOR_ROWS {
-                let (m, d) = self.first[e][k];
-                first = o.mul_add(v(m), v(sp_above[k]), first);
-                first = o.mul_add(v(d), v(sq_above[k]), first);
-                let (m, d) = self.last[e][k];
-                last = o.mul_add(v(m), v(sp[k]), last);
-                last = o.mul_add(v(d), v(sq[k]), last);
+                let (p, q) = self.first[e][k];
+                first = o.mul_add(v(p), v(su_above[k]), first);
+                first = o.mul_add(v(q), v(sv_above[k]), first);
+                let (p, q) = self.last[e][k];
+                last = o.mul_add(v(p), v(su[k]), last);
+                last = o.mul_add(v(q), v(sv[k]), last);
             }
             self.load[e] = bytemuck::cast(first);
             self.load[rows - 3 + e] = bytemuck::cast(last);
         }
+        let x: &mut [O::V] = bytemuck::cast_slice_mut(&mut self.x[..rows]);
+        let load: &[O::V] = bytemuck::cast_slice(&self.load);
+        let (u, vel): (&mut [O::V], &mut [O::V]) = (
+            bytemuck::cast_slice_mut(&mut self.u),
+            bytemuck::cast_slice_mut(&mut self.v),
+        );
+        let rate = o.splat(self.rate);
         if self.advanced {
-            self.lanes
-                .advance_and_solve(&self.load, &mut self.x[..rows]);
+            let inputs = TwoVectorUpdate::<O, true> { o, rate, u, v: vel };
+            self.band.product_and_solve(o, x, load, inputs);
         } else {
-            self.lanes.solve(&self.load, &mut self.x[..rows]);
+            let inputs = TwoVectorUpdate::<O, false> { o, rate, u, v: vel };
+            self.band.product_and_solve(o, x, load, inputs);
         }
-        // The separators' neighbours' inputs `p`, `q` and partial solution `y` (zero at the
-        // separators), in the rail's order, at the separator's lane.
-        let (u, vel, a) = self.lanes.state();
-        let mut np = [o.zero(); NEIGHBOURS];
-        let mut nq = [o.zero(); NEIGHBOURS];
-        let mut ny = [o.zero(); NEIGHBOURS];
-        for t in 0..3 {
-            for (t, r, shift) in [(t, rows - 3 + t, false), (7 + t, t, true)] {
-                let state = [u[r], vel[r], a[r]];
-                let (state, y) = if shift {
-                    let [u, vel, a] = state;
-                    (
-                        [from_below(u), from_below(vel), from_below(a)],
-                        from_below(self.x[r]),
-                    )
-                } else {
-                    (state, self.x[r])
-                };
-                (np[t], nq[t]) = product_inputs(o, cv, v(state[0]), v(state[1]), v(state[2]));
-                ny[t] = v(y);
+        // The contact forces' rows back to the constant loads.
+        for &(slot, _) in &self.forces {
+            if slot < rows * LANES {
+                let r = slot / LANES;
+                self.load[r] = own[r];
             }
         }
+        // The separators' neighbours' state and partial solution `y` (zero at the
+        // separators), in the rail's order, at the separator's lane.
+        let (u, vel) = (&self.u, &self.v);
+        let mut nu = [o.zero(); NEIGHBOURS];
+        let mut nv = [o.zero(); NEIGHBOURS];
+        let mut ny = [o.zero(); NEIGHBOURS];
+        for t in 0..3 {
+            let r = rows - 3 + t;
+            (nu[t], nv[t], ny[t]) = (v(u[r]), v(vel[r]), v(self.x[r]));
+            let r = t;
+            (nu[7 + t], nv[7 + t], ny[7 + t]) = (
+                v(from_below(u[r])),
+                v(from_below(vel[r])),
+                v(from_below(self.x[r])),
+            );
+        }
         for k in 0..SEPARATOR_ROWS {
-            (np[3 + k], nq[3 + k]) = (v(sp[k]), v(sq[k]));
+            (nu[3 + k], nv[3 + k]) = (v(su[k]), v(sv[k]));
         }
         // The separators' right-hand side, less the partitions' part: three sums side by
         // side, not one chain.
         let mut rhs = [LaneVector::ZERO; SEPARATOR_ROWS];
         for (k, rhs) in rhs.iter_mut().enumerate() {
-            let (mut fm, mut fc, mut fk) = (v(self.s_load[k]), o.zero(), o.zero());
+            let (mut fp, mut fq, mut fk) = (v(s_load[k]), o.zero(), o.zero());
             for t in 0..NEIGHBOURS {
-                let (m, d, khat) = self.band[k][t];
-                fm = o.mul_add(v(m), np[t], fm);
-                fc = o.mul_add(v(d), nq[t], fc);
+                let (p, q, khat) = self.band_at_separators[k][t];
+                fp = o.mul_add(v(p), nu[t], fp);
+                fq = o.mul_add(v(q), nv[t], fq);
                 if !(3..7).contains(&t) {
                     fk = o.mul_add(v(khat), ny[t], fk);
                 }
             }
-            *rhs = bytemuck::cast(o.sub(o.add(fm, fc), fk));
+            *rhs = bytemuck::cast(o.sub(o.add(fp, fq), fk));
         }
         let rhs: &[f64] = bytemuck::cast_slice(&rhs);
         let mut sx = [o.zero(); SEPARATOR_ROWS];
@@ -519,21 +630,15 @@ impl PartitionedRail {
     #[inline(always)]
     fn advance_with<O: LaneOps>(&mut self, o: O) {
         let v = as_lanes::<O>;
-        let mut cv = [o.zero(); 6];
-        for (cv, &c) in cv.iter_mut().zip(&self.coefficients) {
-            *cv = o.splat(c);
-        }
-        let steps = (
-            o.splat(self.time_step),
-            o.splat(self.gamma),
-            o.splat(1.0 - self.gamma),
-        );
+        let rate = o.splat(self.rate);
         for k in 0..SEPARATOR_ROWS {
             let u1 = self.x[self.rows + k];
-            let state = (v(self.su[k]), v(self.sv[k]), v(self.sa[k]));
-            let (v1, a1) = corrected(o, cv, steps, state, v(u1));
-            (self.sv[k], self.sa[k]) = (bytemuck::cast(v1), bytemuck::cast(a1));
+            let v1 = corrected(o, rate, (v(self.su[k]), v(self.sv[k])), v(u1));
+            self.sv[k] = bytemuck::cast(v1);
             self.su[k] = u1;
+        }
+        if !self.advanced {
+            self.load.clone_from(&self.base);
         }
         self.advanced = true;
     }
@@ -573,12 +678,15 @@ mod tests {
         (0..count)
             .map(|k| {
                 step(&mut x, false);
-                x[(k * 3) % n] -= 1e-4;
+                x[(k * 3) % n] += PUSH;
                 step(&mut x, true);
                 x.clone()
             })
             .collect()
     }
+
+    /// The displacement change of each step, at row `3 k mod n` of step `k` [m].
+    const PUSH: f64 = -1e-4;
 
     /// Largest difference of two runs of steps, relative to the largest displacement.
     fn difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
@@ -597,7 +705,8 @@ mod tests {
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
         let (first, ours, rounding) = agreement(&Case::reference());
         assert!(first < 1e-15, "one step: {first:e}");
-        // Measured: 1.5e-12, and 3.4e-12 from the other end.
+        // Measured: 3.0e-12 (1.5e-12 with the three-vector Newmark of session 20), and 3.4e-12
+        // from the other end; 1.5e-1 when the pushes' loads are not handed over.
         assert!(
             ours <= rounding,
             "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
@@ -691,12 +800,22 @@ mod tests {
                 count,
             )
         };
+        // The partitioned rail takes each step's loads beyond the constant ones with its new
+        // displacement: the moving displacement change `δ e_r` is the response to `K̂ δ e_r`.
+        let effective = settings.effective_matrix(s);
         let partitioned = |count| {
             let mut parts = PartitionedRail::at_rest(s, settings, &u0).unwrap().unwrap();
+            let mut k = 0;
             steps(
                 |x, advance| match advance {
                     false => parts.predict_and_solve(x),
-                    true => parts.advance(x),
+                    true => {
+                        let r = (k * 3) % n;
+                        k += 1;
+                        let column = (r.saturating_sub(3)..(r + 4).min(n))
+                            .map(|i| (i, effective.get(i, r) * PUSH));
+                        parts.advance(x, column);
+                    }
                 },
                 n,
                 count,
