@@ -703,7 +703,8 @@ mod tests {
     /// first step.
     #[test]
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
-        let (first, ours, rounding) = agreement(&Case::reference());
+        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let (first, ours, rounding) = agreement(&Case::reference(), settings);
         assert!(first < 1e-15, "one step: {first:e}");
         // Measured: 3.0e-12 (1.5e-12 with the three-vector Newmark of session 20), and 3.4e-12
         // from the other end; 1.5e-1 when the pushes' loads are not handed over.
@@ -733,7 +734,8 @@ mod tests {
             let case = tree.build().unwrap();
             let n = 2 * (spans * 9 + 1);
             fours.push((n - 3 * (LANES - 1)) % LANES);
-            let (first, ours, rounding) = agreement(&case);
+            let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+            let (first, ours, rounding) = agreement(&case, settings);
             assert!(first < 1e-15, "{spans} spans, one step: {first:e}");
             assert!(
                 ours <= rounding,
@@ -743,13 +745,37 @@ mod tests {
         assert_eq!(fours, [7, 1, 3]);
     }
 
+    /// Another scheme with `γ = 2β`, `γ = 0.6`, `β = 0.3` (numerically damped): the
+    /// two-vector form's `a₃ = 1/(2β) − 1 = 2/3` weighs the step before's loads and enters
+    /// `P` and `Q`, where average acceleration's `a₃ = 1` would hide a wrong weight. The
+    /// bound is the spread of rounding's order (10 × that of the rail numbered from its other
+    /// end): the two-vector form is other arithmetic than the sequential three-vector one, not
+    /// only another order of elimination. Measured: 1.6e-12 against 1.2e-12; with the weight
+    /// of average acceleration (`a₃ = 1`) instead, 5.1e-2. Schemes with `γ ≠ 2β` are not
+    /// partitioned.
+    #[test]
+    fn partitioned_steps_agree_for_another_scheme_with_gamma_twice_beta() {
+        let case = Case::reference();
+        let settings = NewmarkSettings::new(5e-4, 0.6, 0.3).unwrap();
+        let (first, ours, rounding) = agreement(&case, settings);
+        assert!(first < 1e-15, "one step: {first:e}");
+        assert!(
+            ours <= 10.0 * rounding,
+            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
+        );
+        let rail = RailModel::vertical_from_case(&case).unwrap();
+        let n = rail.structure.mass.size();
+        let other = NewmarkSettings::new(5e-4, 0.6, 0.31).unwrap();
+        let parts = PartitionedRail::at_rest(&rail.structure, other, &vec![0.0; n]).unwrap();
+        assert!(parts.is_none());
+    }
+
     /// One step's and 400 steps' largest difference from the sequential solve, and the
     /// difference of the sequential solve of the rail numbered from its other end.
-    fn agreement(case: &Case) -> (f64, f64, f64) {
+    fn agreement(case: &Case, settings: NewmarkSettings) -> (f64, f64, f64) {
         let rail = RailModel::vertical_from_case(case).unwrap();
         let s = &rail.structure;
         let n = s.mass.size();
-        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
         let u0: Vec<f64> = (0..n).map(|i| 1e-3 * (0.1 * i as f64).sin()).collect();
         let sequential = |s: &Structure, u0: Vec<f64>, count| {
             let mut one = NewmarkSystem::at_rest(s, settings, u0).unwrap();
