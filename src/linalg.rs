@@ -882,9 +882,12 @@ pub type LaneVector = wide::f64x8;
 /// stored once (its lower band and diagonal; the upper band is read from the rows below, the
 /// same values since the matrices are symmetric), and the product, the forward substitution
 /// and whatever produces `x` and `z` (the Newmark update, see `LaneBand::product_and_solve`)
-/// run in one pass. That pass's rows are unrolled (`interior_row`): with the band's loop, its
-/// bounds and branches, the processor executed twice the instructions and the step took 1.7 ×
-/// as long (session 19), so the step is bound by its instructions, not by that traffic.
+/// run in one pass. That pass is bound by its instructions, not by that traffic: with the
+/// band's loop, its bounds and branches, the processor executed twice the instructions and the
+/// step took 1.7 × as long (session 19, now `interior_row`). Where the registers hold the last
+/// 4 rows (AVX-512), the pass reads each stored value once and uses it for both its terms,
+/// `(i, j)` and `(j, i)`: 8 loads per row instead of 14, and 0.84–0.91 × the step (session 23;
+/// `Ring`, `LaneOps::RING_IN_REGISTERS`).
 ///
 /// Each lane performs exactly the operations, in the same order, of its own
 /// [`BandPairOperator::mul_into`] and [`BandLdlt::solve_in_place`]: its results are bit for bit
@@ -1022,7 +1025,9 @@ impl LaneBand {
         }
     }
 
-    /// [`LaneBand::product_and_solve`] on the values `m`, however they are stored.
+    /// [`LaneBand::product_and_solve`] on the values `m`, however they are stored: the first
+    /// pass (the product, the forward substitution and the inputs, row by row), then the
+    /// backward substitution.
     #[inline(always)]
     fn product_and_solve_with<O: LaneOps>(
         n: usize,
@@ -1030,69 +1035,15 @@ impl LaneBand {
         m: impl RowValues<O>,
         x: &mut [O::V],
         load: &[O::V],
-        mut inputs: impl ProductInputs<O::V>,
+        inputs: impl ProductInputs<O::V>,
     ) {
         assert!(x.len() == n && load.len() == n && n > 6);
-        let (mut p, mut q) = ([o.zero(); 8], [o.zero(); 8]);
-        for j in 0..3 {
-            (p[j], q[j]) = inputs.row(j, x[j]);
+        if O::RING_IN_REGISTERS {
+            Self::first_pass_in_ring(n, o, m, x, load, inputs);
+        } else {
+            Self::first_pass_by_rows(n, o, m, x, load, inputs);
         }
-        // Forward substitution, the first 3 rows with the general loop (the unscaled values
-        // kept in `head`), then the 3 rows before ride along in registers; each row is
-        // scaled by 1/D as soon as it is done.
-        let mut head = [o.zero(); 3];
-        for i in 0..3 {
-            (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
-            let mut s = product_row(o, m, n, i, &p, &q, load[i]);
-            for k in 0..i {
-                s = o.sub(s, o.mul(m.lower(i * 3 + 3 - (i - k)), head[k]));
-            }
-            head[i] = s;
-            x[i] = o.mul(s, m.inv_diag(i));
-        }
-        let mut w = head;
-        let mut row = |i: usize, slot: usize, x: &mut [O::V]| {
-            interior_row(
-                o,
-                m,
-                i,
-                slot,
-                x,
-                load,
-                &mut inputs,
-                (&mut p, &mut q),
-                &mut w,
-            );
-        };
-        // The interior rows, whose band is whole, 8 at a time from row 3 where that pays
-        // (`LaneOps::ROW_BLOCKS`: `i & 7` known, so the ring's slots are constants), then one
-        // by one. The 8 calls are written out: the compiler did not unroll a loop over them
-        // (6.2 against 3.7 µs per step).
-        let mut i = 3;
-        while O::ROW_BLOCKS && i + 8 <= n - 3 {
-            row(i, 3, x);
-            row(i + 1, 4, x);
-            row(i + 2, 5, x);
-            row(i + 3, 6, x);
-            row(i + 4, 7, x);
-            row(i + 5, 0, x);
-            row(i + 6, 1, x);
-            row(i + 7, 2, x);
-            i += 8;
-        }
-        for i in i..n - 3 {
-            row(i, i & 7, x);
-        }
-        let [mut w0, mut w1, mut w2] = w;
-        for i in n - 3..n {
-            let mut s = product_row(o, m, n, i, &p, &q, load[i]);
-            s = o.mul_sub(s, m.lower(i * 3), w0);
-            s = o.mul_sub(s, m.lower(i * 3 + 1), w1);
-            s = o.mul_sub(s, m.lower(i * 3 + 2), w2);
-            x[i] = o.mul(s, m.inv_diag(i));
-            (w0, w1, w2) = (w1, w2, s);
-        }
-        // Backward, the same way from the end; L[i + 1 + d][i] is lower[3 (i + 1 + d) + 2 − d].
+        // Backward, from the end; L[i + 1 + d][i] is lower[3 (i + 1 + d) + 2 − d].
         for i in (n - 3..n).rev() {
             let mut s = x[i];
             for d in (0..3).rev().filter(|d| i + 1 + d < n) {
@@ -1110,6 +1061,108 @@ impl LaneBand {
             (w0, w1, w2) = (s, w0, w1);
         }
     }
+
+    /// The first pass with the last 4 rows in registers ([`Ring`]): each stored value read
+    /// once. `RING_IN_REGISTERS` arithmetic only: with fewer registers the ring spills.
+    #[inline(always)]
+    fn first_pass_in_ring<O: LaneOps>(
+        n: usize,
+        o: O,
+        m: impl RowValues<O>,
+        x: &mut [O::V],
+        load: &[O::V],
+        mut inputs: impl ProductInputs<O::V>,
+    ) {
+        let mut ring = Ring {
+            p: [o.zero(); 4],
+            q: [o.zero(); 4],
+            sums: [o.zero(); 4],
+        };
+        // Times 0..3: rows 0..3, whose band leaves the matrix on the left (the values stored
+        // there are zero, and so are the inputs of the rows before row 0: their terms add
+        // zeros to sums that start at zero, as if they were skipped).
+        for i in 0..3 {
+            ring.time(o, m, i, x, &mut inputs);
+        }
+        // Times 3..6 finish rows 0..3, forward-substituted with the general loop (the unscaled
+        // values kept in `head`); from then on the 3 rows before ride along in registers, and
+        // each row is scaled by 1/D as soon as it is done.
+        let mut head = [o.zero(); 3];
+        for r in 0..3 {
+            let s = o.add(ring.time(o, m, r + 3, x, &mut inputs), load[r]);
+            x[r] = forward_head(o, m, r, s, &mut head);
+        }
+        let mut w = head;
+        // Two times per iteration: medians 3–4 % below one at a time (session 23).
+        const UNROLL: usize = 2;
+        let mut i = 6;
+        while i + UNROLL <= n {
+            for k in 0..UNROLL {
+                let r = i + k - 3;
+                let s = o.add(ring.time(o, m, i + k, x, &mut inputs), load[r]);
+                x[r] = forward(o, m, r, s, &mut w);
+            }
+            i += UNROLL;
+        }
+        for i in i..n {
+            let r = i - 3;
+            let s = o.add(ring.time(o, m, i, x, &mut inputs), load[r]);
+            x[r] = forward(o, m, r, s, &mut w);
+        }
+        // Rows n − 3 .. n have all their terms.
+        for (k, r) in (n - 3..n).enumerate() {
+            let s = o.add(ring.sums[1 + k], load[r]);
+            x[r] = forward(o, m, r, s, &mut w);
+        }
+    }
+
+    /// The first pass row by row, each row's whole band read (its upper part from the rows
+    /// below), the inputs 3 rows ahead in a ring of 8 on the stack.
+    #[inline(always)]
+    fn first_pass_by_rows<O: LaneOps>(
+        n: usize,
+        o: O,
+        m: impl RowValues<O>,
+        x: &mut [O::V],
+        load: &[O::V],
+        mut inputs: impl ProductInputs<O::V>,
+    ) {
+        let (mut p, mut q) = ([o.zero(); 8], [o.zero(); 8]);
+        for j in 0..3 {
+            (p[j], q[j]) = inputs.row(j, x[j]);
+        }
+        // Forward substitution, the first 3 rows with the general loop (the unscaled values
+        // kept in `head`), then the 3 rows before ride along in registers; each row is
+        // scaled by 1/D as soon as it is done.
+        let mut head = [o.zero(); 3];
+        for i in 0..3 {
+            (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
+            let s = product_row(o, m, n, i, &p, &q, load[i]);
+            x[i] = forward_head(o, m, i, s, &mut head);
+        }
+        let mut w = head;
+        let mut row = |i: usize, slot: usize, x: &mut [O::V]| {
+            interior_row(
+                o,
+                m,
+                i,
+                slot,
+                x,
+                load,
+                &mut inputs,
+                (&mut p, &mut q),
+                &mut w,
+            );
+        };
+        // The interior rows, whose band is whole.
+        for i in 3..n - 3 {
+            row(i, i & 7, x);
+        }
+        for i in n - 3..n {
+            let s = product_row(o, m, n, i, &p, &q, load[i]);
+            x[i] = forward(o, m, i, s, &mut w);
+        }
+    }
 }
 
 /// The values of a [`LaneBand`] as the kernel reads them, at the indices of its layout
@@ -1125,6 +1178,8 @@ trait RowValues<O: LaneOps>: Copy {
     /// The whole band of row `i < n − 3` of `A` and `B` by diagonal, `A` then `B` for each:
     /// `[A(i, i − 3), B(i, i − 3), …, A(i, i + 3), B(i, i + 3)]`, from one bounds check.
     fn band(self, i: usize) -> [O::V; 14];
+    /// Row `i`'s lower band and diagonal of `A` and `B`, `products[8 i .. 8 i + 8]`.
+    fn lower_band(self, i: usize) -> [O::V; 8];
     /// `lower[3 i ..= 3 i + 2]`.
     fn lower_row(self, i: usize) -> [O::V; 3];
 }
@@ -1183,6 +1238,10 @@ impl<O: LaneOps> RowValues<O> for PerLane<'_, O> {
         band_of(self.products[8 * i..8 * i + 26].try_into().unwrap())
     }
     #[inline(always)]
+    fn lower_band(self, i: usize) -> [O::V; 8] {
+        self.products[8 * i..8 * i + 8].try_into().unwrap()
+    }
+    #[inline(always)]
     fn lower_row(self, i: usize) -> [O::V; 3] {
         self.lower[3 * i..3 * i + 3].try_into().unwrap()
     }
@@ -1216,10 +1275,93 @@ impl<O: LaneOps> RowValues<O> for Broadcast<'_, O> {
         splat_all(self.o, band_of(w))
     }
     #[inline(always)]
+    fn lower_band(self, i: usize) -> [O::V; 8] {
+        let w: &[f64; 8] = self.products[8 * i..8 * i + 8].try_into().unwrap();
+        splat_all(self.o, *w)
+    }
+    #[inline(always)]
     fn lower_row(self, i: usize) -> [O::V; 3] {
         let w: &[f64; 3] = self.lower[3 * i..3 * i + 3].try_into().unwrap();
         splat_all(self.o, *w)
     }
+}
+
+/// The last 4 rows of [`LaneBand::product_and_solve`]'s first pass, oldest first: their
+/// inputs `p`, `q` and the sums of their products so far. Shifted at each time, not indexed by
+/// row: with constant indices only, the compiler keeps them in registers.
+struct Ring<V> {
+    p: [V; 4],
+    q: [V; 4],
+    sums: [V; 4],
+}
+
+impl<V: Copy> Ring<V> {
+    /// Time `i` of the first pass: row `i`'s inputs, then the 8 values of its lower band and
+    /// diagonal, each read once for its two terms: `(i, j)` times row `j`'s inputs into row
+    /// `i`'s sum, and `(j, i)` (the same value: the matrices are symmetric) times row `i`'s
+    /// into row `j`'s. So every row's terms are added left to right, as [`BandPairOperator`]
+    /// adds them (columns `r − 3 ..= r` at time `r`, column `r + 1 + e` at time `r + 1 + e`),
+    /// with 8 values read per row instead of 14. Row `i − 3` has all its terms after this
+    /// time: its sum is returned.
+    #[inline(always)]
+    fn time<O: LaneOps<V = V>>(
+        &mut self,
+        o: O,
+        m: impl RowValues<O>,
+        i: usize,
+        x: &[V],
+        inputs: &mut impl ProductInputs<V>,
+    ) -> V {
+        let (p, q) = inputs.row(i, x[i]);
+        let [_, p1, p2, p3] = self.p;
+        let [_, q1, q2, q3] = self.q;
+        self.p = [p1, p2, p3, p];
+        self.q = [q1, q2, q3, q];
+        let band = m.lower_band(i);
+        let [_, mut s1, mut s2, mut s3] = self.sums;
+        s1 = product_term(o, s1, (band[0], p), (band[1], q));
+        s2 = product_term(o, s2, (band[2], p), (band[3], q));
+        s3 = product_term(o, s3, (band[4], p), (band[5], q));
+        let mut sum = o.zero();
+        for d in 0..4 {
+            let term = ((band[2 * d], self.p[d]), (band[2 * d + 1], self.q[d]));
+            sum = product_term(o, sum, term.0, term.1);
+        }
+        self.sums = [s1, s2, s3, sum];
+        s1
+    }
+}
+
+/// Row `r < 3`'s forward substitution, `s` its right-hand side and `head` the rows before it,
+/// unscaled (row `r`'s kept there too): `x[r]`. As [`BandLdlt::solve_in_place`]'s first rows,
+/// a product then a difference.
+#[inline(always)]
+fn forward_head<O: LaneOps>(
+    o: O,
+    m: impl RowValues<O>,
+    r: usize,
+    s: O::V,
+    head: &mut [O::V; 3],
+) -> O::V {
+    let mut s = s;
+    for k in 0..r {
+        s = o.sub(s, o.mul(m.lower(r * 3 + 3 - (r - k)), head[k]));
+    }
+    head[r] = s;
+    o.mul(s, m.inv_diag(r))
+}
+
+/// Row `r ≥ 3`'s forward substitution, `s` its right-hand side and `w` the rows `r − 3 ..= r − 1`
+/// before scaling (shifted to end with row `r`'s): `x[r]`.
+#[inline(always)]
+fn forward<O: LaneOps>(o: O, m: impl RowValues<O>, r: usize, s: O::V, w: &mut [O::V; 3]) -> O::V {
+    let lower = m.lower_row(r);
+    let mut s = s;
+    s = o.mul_sub(s, lower[0], w[0]);
+    s = o.mul_sub(s, lower[1], w[1]);
+    s = o.mul_sub(s, lower[2], w[2]);
+    *w = [w[1], w[2], s];
+    o.mul(s, m.inv_diag(r))
 }
 
 /// Row `i` of `A p + B q + load` for [`LaneBand::product_and_solve`], its band left to right as
@@ -1278,13 +1420,7 @@ fn interior_row<O: LaneOps>(
         let j = (slot + d + 5) & 7;
         acc = product_term(o, acc, (band[2 * d], p[j]), (band[2 * d + 1], q[j]));
     }
-    let mut s = o.add(acc, load[i]);
-    let lower = m.lower_row(i);
-    s = o.mul_sub(s, lower[0], w[0]);
-    s = o.mul_sub(s, lower[1], w[1]);
-    s = o.mul_sub(s, lower[2], w[2]);
-    x[i] = o.mul(s, m.inv_diag(i));
-    *w = [w[1], w[2], s];
+    x[i] = forward(o, m, i, o.add(acc, load[i]), w);
 }
 
 /// What produces row `j` of the inputs `p`, `q` of [`LaneBand::product_and_solve`] from the
@@ -1306,12 +1442,12 @@ pub(crate) trait ProductInputs<V> {
 pub(crate) trait LaneOps: Copy {
     /// All lanes, in one or more registers.
     type V: Copy + bytemuck::Pod;
-    /// Whether [`LaneBand::product_and_solve`] takes its interior rows 8 at a time, so that
-    /// the ring's slots are constants. It pays where a lane vector is one register and the
-    /// ring can stay in them (AVX-512: 3.7 against 5.0 µs per 8-lane step on the reference
-    /// rail, one rail shared), not where it is several (AVX, two registers: 7.8 against 6.8
-    /// µs; session 19, `cargo bench --bench simulate -- rail_step_per_run` with each).
-    const ROW_BLOCKS: bool;
+    /// Whether [`LaneBand::product_and_solve`]'s first pass keeps the last 4 rows in
+    /// registers and reads each stored value once (`first_pass_in_ring`), or reads each row's
+    /// whole band (`first_pass_by_rows`); the same bits either way. The ring needs ≈ 27 lane
+    /// vectors in registers: AVX-512 has 32 (rail step 0.84–0.90 × with the ring, session 23),
+    /// AVX 16 ymm, two per lane vector, so the ring spills (one rail shared by 8 lanes 1.24 ×).
+    const RING_IN_REGISTERS: bool;
     /// All lanes zero.
     fn zero(self) -> Self::V;
     /// All lanes `x`.
@@ -1334,7 +1470,7 @@ pub(crate) struct Portable;
 
 impl LaneOps for Portable {
     type V = LaneVector;
-    const ROW_BLOCKS: bool = false;
+    const RING_IN_REGISTERS: bool = false;
     #[inline(always)]
     fn zero(self) -> LaneVector {
         LaneVector::ZERO
@@ -1388,7 +1524,7 @@ pub(crate) struct Scalar;
 
 impl LaneOps for Scalar {
     type V = f64;
-    const ROW_BLOCKS: bool = false;
+    const RING_IN_REGISTERS: bool = false;
     #[inline(always)]
     fn zero(self) -> f64 {
         0.0
@@ -1439,7 +1575,7 @@ impl Avx {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx {
     type V = [std::arch::x86_64::__m256d; 2];
-    const ROW_BLOCKS: bool = false;
+    const RING_IN_REGISTERS: bool = false;
     // SAFETY (all six): an `Avx` exists only when the processor has AVX and FMA (`Avx::detect`).
     #[inline(always)]
     fn zero(self) -> Self::V {
@@ -1493,7 +1629,7 @@ impl Avx512 {
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;
-    const ROW_BLOCKS: bool = true;
+    const RING_IN_REGISTERS: bool = true;
     // SAFETY (all six): an `Avx512` exists only when the processor has AVX-512F
     // (`Avx512::detect`).
     #[inline(always)]
@@ -1711,6 +1847,121 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&fused), bits(&expect));
             prop_assert_eq!(bits(&baseline), bits(&expect));
+        }
+    }
+
+    /// Inputs given row by row, checking that the kernel asks for them in order and while `x`
+    /// still holds its old values.
+    struct Given<'a, V> {
+        p: &'a [V],
+        q: &'a [V],
+        old: &'a [V],
+        next: usize,
+    }
+
+    impl<V: bytemuck::Pod> ProductInputs<V> for Given<'_, V> {
+        fn row(&mut self, j: usize, x: V) -> (V, V) {
+            assert_eq!(j, self.next, "rows in order");
+            assert_eq!(
+                bytemuck::bytes_of(&x),
+                bytemuck::bytes_of(&self.old[j]),
+                "old x[{j}]"
+            );
+            self.next += 1;
+            (self.p[j], self.q[j])
+        }
+    }
+
+    /// [`LaneBand::product_and_solve`] with the arithmetic `o`, lane vectors in and out.
+    fn lane_kernel<O: LaneOps>(
+        o: O,
+        band: &LaneBand,
+        (p, q, load, old): (&[LaneVector], &[LaneVector], &[LaneVector], &[LaneVector]),
+    ) -> Vec<LaneVector> {
+        let cast =
+            |v: &[LaneVector]| -> Vec<O::V> { v.iter().map(|&x| bytemuck::cast(x)).collect() };
+        let (p, q, load, old) = (cast(p), cast(q), cast(load), cast(old));
+        let mut x = old.clone();
+        let inputs = Given {
+            p: &p,
+            q: &q,
+            old: &old,
+            next: 0,
+        };
+        band.product_and_solve(o, &mut x, &load, inputs);
+        x.iter().map(|&v| bytemuck::cast(v)).collect()
+    }
+
+    proptest! {
+        /// Each lane of the lock-step kernel gets the bits of its run alone: the product
+        /// ([`BandPairOperator::mul_into`]), the load added, then the solve
+        /// ([`BandLdlt::solve_in_place`]), all separate code. At sizes from the smallest on,
+        /// so that the first pass ends at every place of its unrolled loop; with a matrix per
+        /// lane and with one stored for all; in every arithmetic this processor has.
+        #[test]
+        fn lane_kernel_gives_each_lane_the_bits_of_its_run_alone(
+            n in 7usize..60, shared in proptest::bool::ANY,
+            values in proptest::collection::vec(-10.0f64..10.0, 80),
+        ) {
+            let lane_values = |l: usize| {
+                let mut v = values.clone();
+                v.rotate_left(if shared { 0 } else { 3 * l });
+                v
+            };
+            let systems: Vec<_> = (0..LANES)
+                .map(|l| {
+                    let v = lane_values(l);
+                    let (a, c, p, q) = random_pair_and_inputs(n, 3, &v);
+                    let scale = 1.0 + 0.25 * l as f64;
+                    let p: Vec<f64> = p.iter().map(|x| x * scale).collect();
+                    let q: Vec<f64> = q.iter().map(|x| x - 0.1 * l as f64).collect();
+                    let load: Vec<f64> =
+                        (0..n).map(|i| (i as f64 * 0.11 + l as f64).sin() - 0.5).collect();
+                    let factor = random_spd_band(n, 3, &v[5..]).factorize().unwrap();
+                    (BandPairOperator::new(&a, &c), factor, p, q, load)
+                })
+                .collect();
+            let band = LaneBand::new(std::array::from_fn(|l| (&systems[l].0, &systems[l].1)))
+                .unwrap();
+            prop_assert_eq!(band.is_shared(), shared);
+            let interleave = |f: &dyn Fn(usize, usize) -> f64| -> Vec<LaneVector> {
+                (0..n).map(|i| LaneVector::from(std::array::from_fn(|l| f(l, i)))).collect()
+            };
+            let p = interleave(&|l, i| systems[l].2[i]);
+            let q = interleave(&|l, i| systems[l].3[i]);
+            let load = interleave(&|l, i| systems[l].4[i]);
+            let old = interleave(&|l, i| 7.0 + (l * n + i) as f64);
+            let expect: Vec<Vec<f64>> = systems
+                .iter()
+                .map(|(operator, factor, p, q, load)| {
+                    let mut x = vec![0.0; n];
+                    operator.mul_into(p, q, &mut x);
+                    for (x, f) in x.iter_mut().zip(load) {
+                        *x += f;
+                    }
+                    factor.solve_in_place(&mut x);
+                    x
+                })
+                .collect();
+            let mut results = vec![("portable", lane_kernel(Portable, &band, (&p, &q, &load, &old)))];
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(o) = Avx::detect() {
+                    results.push(("avx", lane_kernel(o, &band, (&p, &q, &load, &old))));
+                }
+                if let Some(o) = Avx512::detect() {
+                    results.push(("avx512", lane_kernel(o, &band, (&p, &q, &load, &old))));
+                }
+            }
+            for (name, x) in results {
+                for l in 0..LANES {
+                    for i in 0..n {
+                        let got = x[i].to_array()[l];
+                        prop_assert_eq!(got.to_bits(), expect[l][i].to_bits(),
+                            "{} lane {} row {}: {} against {}", name, l, i, got, expect[l][i]);
+                    }
+                }
+            }
         }
     }
 
