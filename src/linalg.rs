@@ -1038,6 +1038,7 @@ impl LaneBand {
         inputs: impl ProductInputs<O::V>,
     ) {
         assert!(x.len() == n && load.len() == n && n > 6);
+        m.assert_rows(n);
         if O::RING_IN_REGISTERS {
             Self::first_pass_in_ring(n, o, m, x, load, inputs);
         } else {
@@ -1182,6 +1183,9 @@ trait RowValues<O: LaneOps>: Copy {
     fn lower_band(self, i: usize) -> [O::V; 8];
     /// `lower[3 i ..= 3 i + 2]`.
     fn lower_row(self, i: usize) -> [O::V; 3];
+    /// Panics unless the values are those of `n` rows: checked once, so that the compiler
+    /// can drop the checks of each row's reads.
+    fn assert_rows(self, n: usize);
 }
 
 /// Every value broadcast to all lanes. A function, not `array::map` with a closure, so that it
@@ -1245,6 +1249,11 @@ impl<O: LaneOps> RowValues<O> for PerLane<'_, O> {
     fn lower_row(self, i: usize) -> [O::V; 3] {
         self.lower[3 * i..3 * i + 3].try_into().unwrap()
     }
+    #[inline(always)]
+    fn assert_rows(self, n: usize) {
+        assert!(self.products.len() == 8 * n && self.lower.len() == 3 * n);
+        assert!(self.inv_diag.len() == n);
+    }
 }
 
 /// One value for all lanes, broadcast as it is read.
@@ -1283,6 +1292,11 @@ impl<O: LaneOps> RowValues<O> for Broadcast<'_, O> {
     fn lower_row(self, i: usize) -> [O::V; 3] {
         let w: &[f64; 3] = self.lower[3 * i..3 * i + 3].try_into().unwrap();
         splat_all(self.o, *w)
+    }
+    #[inline(always)]
+    fn assert_rows(self, n: usize) {
+        assert!(self.products.len() == 8 * n && self.lower.len() == 3 * n);
+        assert!(self.inv_diag.len() == n);
     }
 }
 

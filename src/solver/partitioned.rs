@@ -557,6 +557,8 @@ impl PartitionedRail {
             bytemuck::cast_slice_mut(&mut self.v),
         );
         let rate = o.splat(self.rate);
+        // (Checked once here, not at each row's read.)
+        assert!(u.len() == x.len() && vel.len() == x.len());
         if self.advanced {
             let inputs = TwoVectorUpdate::<O, true> { o, rate, u, v: vel };
             self.band.product_and_solve(o, x, load, inputs);
