@@ -1459,7 +1459,7 @@ pub(crate) trait LaneOps: Copy {
     /// Whether [`LaneBand::product_and_solve`]'s first pass keeps the last 4 rows in
     /// registers and reads each stored value once (`first_pass_in_ring`), or reads each row's
     /// whole band (`first_pass_by_rows`); the same bits either way. The ring needs ≈ 27 lane
-    /// vectors in registers: AVX-512 has 32 (rail step 0.84–0.90 × with the ring, session 23),
+    /// vectors in registers: AVX-512 has 32 (the 8-lane step 0.84–0.90 × with the ring, session 23),
     /// AVX 16 ymm, two per lane vector, so the ring spills (one rail shared by 8 lanes 1.24 ×).
     const RING_IN_REGISTERS: bool;
     /// All lanes zero.
