@@ -14,6 +14,9 @@
 
 use super::newmark::NewmarkSystem;
 use crate::assembly::gather_by;
+#[cfg(target_arch = "x86_64")]
+use crate::linalg::{Avx, Avx512};
+use crate::linalg::{LaneOps, Portable, LANES};
 use std::ops::Range;
 
 /// Where value `i` of a rail vector lives in a buffer.
@@ -58,6 +61,70 @@ pub(crate) struct UnitResponse {
     terms: [(usize, f64); 4],
     term_count: usize,
     rows: Range<usize>,
+}
+
+/// `out[slots[i]] += f s[i]` with `s[i] = Σ_t w_t c_t[i]` added as [`UnitResponse::at`] adds it
+/// (a multiplication, then an addition: no fused operation, so the bits are those of `at`).
+///
+/// Why blocks: a partitioned rail's rows are [`LANES`] values apart, so the additions are
+/// scattered. Computed row by row with them, the sums were scalar, the loop unrolled with its
+/// registers spilled (≈ 25 instructions per row). A block of [`LANES`] rows' sums, from the
+/// contiguous columns, is a few lane-vector operations; what is left per row is the scattered
+/// addition itself.
+fn add_at_slots(f: f64, w: [f64; 4], c: [&[f64]; 4], slots: &[usize], out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(o) = Avx512::detect() {
+        #[target_feature(enable = "avx512f")]
+        fn with(o: Avx512, f: f64, w: [f64; 4], c: [&[f64]; 4], s: &[usize], out: &mut [f64]) {
+            add_at_slots_in_blocks(o, f, w, c, s, out);
+        }
+        // SAFETY: the processor has AVX-512F.
+        return unsafe { with(o, f, w, c, slots, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if let Some(o) = Avx::detect() {
+        #[target_feature(enable = "avx,fma")]
+        fn with(o: Avx, f: f64, w: [f64; 4], c: [&[f64]; 4], s: &[usize], out: &mut [f64]) {
+            add_at_slots_in_blocks(o, f, w, c, s, out);
+        }
+        // SAFETY: the processor has AVX and FMA.
+        return unsafe { with(o, f, w, c, slots, out) };
+    }
+    add_at_slots_in_blocks(Portable, f, w, c, slots, out);
+}
+
+#[inline(always)]
+fn add_at_slots_in_blocks<O: LaneOps>(
+    o: O,
+    f: f64,
+    [w0, w1, w2, w3]: [f64; 4],
+    [c0, c1, c2, c3]: [&[f64]; 4],
+    slots: &[usize],
+    out: &mut [f64],
+) {
+    let n = slots.len();
+    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+    let blocks = n / LANES * LANES;
+    let (fv, zero) = (o.splat(f), o.zero());
+    let (v0, v1, v2, v3) = (o.splat(w0), o.splat(w1), o.splat(w2), o.splat(w3));
+    for start in (0..blocks).step_by(LANES) {
+        let at = |c: &[f64]| -> O::V {
+            let block: [f64; LANES] = c[start..start + LANES].try_into().expect("LANES values");
+            bytemuck::cast(block)
+        };
+        let (a, b, c, d) = (at(c0), at(c1), at(c2), at(c3));
+        let sum = o.add(
+            o.add(o.add(o.add(zero, o.mul(v0, a)), o.mul(v1, b)), o.mul(v2, c)),
+            o.mul(v3, d),
+        );
+        let s: [f64; LANES] = bytemuck::cast(o.mul(fv, sum));
+        for (&slot, s) in slots[start..start + LANES].iter().zip(s) {
+            out[slot] += s;
+        }
+    }
+    for i in blocks..n {
+        out[slots[i]] += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
+    }
 }
 
 impl UnitResponse {
@@ -151,12 +218,8 @@ impl UnitResponse {
             RailLayout::Slots(slots) => {
                 let slots = &slots[rows.clone()];
                 if self.term_count == 4 {
-                    // The same arithmetic, at the places of the rows.
-                    let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
-                    let columns = c0.iter().zip(c1).zip(c2).zip(c3);
-                    for (&slot, (((&a, &b), &c), &d)) in slots.iter().zip(columns) {
-                        out[slot] += f * (((0.0 + w0 * a) + w1 * b) + w2 * c + w3 * d);
-                    }
+                    let columns = [column(0), column(1), column(2), column(3)];
+                    add_at_slots(f, [w0, w1, w2, w3], columns, slots, out);
                 } else {
                     for (i, &slot) in rows.clone().zip(slots) {
                         out[slot] += f * self.at(i);
@@ -318,6 +381,18 @@ mod tests {
                 };
                 assert_eq!(o.to_bits(), want.to_bits(), "value {j}");
             }
+            // And at scattered places, as a partitioned rail numbers its rows: row `i` at
+            // `(i mod LANES) · per_lane + i / LANES`.
+            let per_lane = n.div_ceil(LANES);
+            let slots: Vec<usize> = (0..n).map(|i| (i % LANES) * per_lane + i / LANES).collect();
+            let mut out = vec![0.5; per_lane * LANES];
+            unit.add_scaled(-2.0, &mut out, RailLayout::Slots(&slots));
+            let mut want = vec![0.5; per_lane * LANES];
+            for i in rows.clone() {
+                want[slots[i]] += -2.0 * s[i];
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert!(bits(&out) == bits(&want), "at x = {x} m, slots");
         }
         assert!(
             worst < 1e-14,
@@ -356,6 +431,79 @@ mod tests {
                     "at x = {x} m (point {k} of the walk)"
                 );
             }
+        }
+    }
+
+    /// The blocked scattered addition, in every arithmetic this processor has, against the
+    /// sum written out row by row (`UnitResponse::at`'s order, then the addition): the same
+    /// bits for every length (every remainder of the blocks) and scattered places.
+    #[test]
+    fn scattered_addition_in_blocks_gives_the_row_by_row_bits() {
+        let value = |k: usize| ((k as f64 * 0.7315).sin() * 1e-3) / (1.0 + k as f64);
+        for n in 0..(3 * LANES + 2) {
+            let columns: Vec<Vec<f64>> = (0..4)
+                .map(|t| (0..n + 5).map(|i| value(97 * t + i)).collect())
+                .collect();
+            let c = [
+                &columns[0][..],
+                &columns[1][..],
+                &columns[2][..],
+                &columns[3][..],
+            ];
+            let w = [0.31, -0.62, 1.7e-2, 0.9];
+            let f = -131.25;
+            let slots: Vec<usize> = (0..n).map(|i| (5 * i + 2) % (5 * n + 3)).collect();
+            let fresh: Vec<f64> = (0..5 * n + 3).map(|k| value(k + 1000)).collect();
+            let mut want = fresh.clone();
+            for (i, &slot) in slots.iter().enumerate() {
+                let s =
+                    (((0.0 + w[0] * c[0][i]) + w[1] * c[1][i]) + w[2] * c[2][i]) + w[3] * c[3][i];
+                want[slot] += f * s;
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let mut out = fresh.clone();
+            add_at_slots_in_blocks(Portable, f, w, c, &slots, &mut out);
+            assert!(bits(&out) == bits(&want), "portable, n = {n}");
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(o) = Avx::detect() {
+                    #[target_feature(enable = "avx,fma")]
+                    fn with(
+                        o: Avx,
+                        f: f64,
+                        w: [f64; 4],
+                        c: [&[f64]; 4],
+                        s: &[usize],
+                        out: &mut [f64],
+                    ) {
+                        add_at_slots_in_blocks(o, f, w, c, s, out);
+                    }
+                    let mut out = fresh.clone();
+                    // SAFETY: detected.
+                    unsafe { with(o, f, w, c, &slots, &mut out) };
+                    assert!(bits(&out) == bits(&want), "AVX, n = {n}");
+                }
+                if let Some(o) = Avx512::detect() {
+                    #[target_feature(enable = "avx512f")]
+                    fn with(
+                        o: Avx512,
+                        f: f64,
+                        w: [f64; 4],
+                        c: [&[f64]; 4],
+                        s: &[usize],
+                        out: &mut [f64],
+                    ) {
+                        add_at_slots_in_blocks(o, f, w, c, s, out);
+                    }
+                    let mut out = fresh.clone();
+                    // SAFETY: detected.
+                    unsafe { with(o, f, w, c, &slots, &mut out) };
+                    assert!(bits(&out) == bits(&want), "AVX-512, n = {n}");
+                }
+            }
+            let mut out = fresh.clone();
+            add_at_slots(f, w, c, &slots, &mut out);
+            assert!(bits(&out) == bits(&want), "dispatched, n = {n}");
         }
     }
 }
