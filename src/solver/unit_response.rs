@@ -63,46 +63,70 @@ pub(crate) struct UnitResponse {
     rows: Range<usize>,
 }
 
-/// `out[slots[i]] += f s[i]` with `s[i] = Σ_t w_t c_t[i]` added as [`UnitResponse::at`] adds it
-/// (a multiplication, then an addition: no fused operation, so the bits are those of `at`).
+/// `out[place(i)] += f s[i]` for `i < n`, with `s[i] = Σ_t w_t c_t[i]` added as
+/// [`UnitResponse::at`] adds it (a multiplication, then an addition: no fused operation, so
+/// the bits are those of `at`).
 ///
-/// Why blocks: a partitioned rail's rows are [`LANES`] values apart, so the additions are
-/// scattered. Computed row by row with them, the sums were scalar, the loop unrolled with its
-/// registers spilled (≈ 25 instructions per row). A block of [`LANES`] rows' sums, from the
-/// contiguous columns, is a few lane-vector operations; what is left per row is the scattered
-/// addition itself.
-fn add_at_slots(f: f64, w: [f64; 4], c: [&[f64]; 4], slots: &[usize], out: &mut [f64]) {
+/// Why blocks: a lane's rows (of a lock-step group, or of a partitioned rail) are
+/// [`LANES`] values apart, so the additions are scattered. Computed row by row with them, the
+/// sums were scalar, the loop unrolled with its registers spilled (≈ 25 instructions per row).
+/// A block of [`LANES`] rows' sums, from the contiguous columns, is a few lane-vector
+/// operations; what is left per row is the scattered addition itself.
+fn add_at<P: Fn(usize) -> usize>(
+    f: f64,
+    w: [f64; 4],
+    c: [&[f64]; 4],
+    n: usize,
+    place: P,
+    out: &mut [f64],
+) {
     #[cfg(target_arch = "x86_64")]
     if let Some(o) = Avx512::detect() {
         #[target_feature(enable = "avx512f")]
-        fn with(o: Avx512, f: f64, w: [f64; 4], c: [&[f64]; 4], s: &[usize], out: &mut [f64]) {
-            add_at_slots_in_blocks(o, f, w, c, s, out);
+        fn with<P: Fn(usize) -> usize>(
+            o: Avx512,
+            f: f64,
+            w: [f64; 4],
+            c: [&[f64]; 4],
+            n: usize,
+            place: P,
+            out: &mut [f64],
+        ) {
+            add_in_blocks(o, f, w, c, n, place, out);
         }
         // SAFETY: the processor has AVX-512F.
-        return unsafe { with(o, f, w, c, slots, out) };
+        return unsafe { with(o, f, w, c, n, place, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if let Some(o) = Avx::detect() {
         #[target_feature(enable = "avx,fma")]
-        fn with(o: Avx, f: f64, w: [f64; 4], c: [&[f64]; 4], s: &[usize], out: &mut [f64]) {
-            add_at_slots_in_blocks(o, f, w, c, s, out);
+        fn with<P: Fn(usize) -> usize>(
+            o: Avx,
+            f: f64,
+            w: [f64; 4],
+            c: [&[f64]; 4],
+            n: usize,
+            place: P,
+            out: &mut [f64],
+        ) {
+            add_in_blocks(o, f, w, c, n, place, out);
         }
         // SAFETY: the processor has AVX and FMA.
-        return unsafe { with(o, f, w, c, slots, out) };
+        return unsafe { with(o, f, w, c, n, place, out) };
     }
-    add_at_slots_in_blocks(Portable, f, w, c, slots, out);
+    add_in_blocks(Portable, f, w, c, n, place, out);
 }
 
 #[inline(always)]
-fn add_at_slots_in_blocks<O: LaneOps>(
+fn add_in_blocks<O: LaneOps, P: Fn(usize) -> usize>(
     o: O,
     f: f64,
     [w0, w1, w2, w3]: [f64; 4],
     [c0, c1, c2, c3]: [&[f64]; 4],
-    slots: &[usize],
+    n: usize,
+    place: P,
     out: &mut [f64],
 ) {
-    let n = slots.len();
     let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
     let blocks = n / LANES * LANES;
     let (fv, zero) = (o.splat(f), o.zero());
@@ -118,12 +142,12 @@ fn add_at_slots_in_blocks<O: LaneOps>(
             o.mul(v3, d),
         );
         let s: [f64; LANES] = bytemuck::cast(o.mul(fv, sum));
-        for (&slot, s) in slots[start..start + LANES].iter().zip(s) {
-            out[slot] += s;
+        for (l, s) in s.into_iter().enumerate() {
+            out[place(start + l)] += s;
         }
     }
     for i in blocks..n {
-        out[slots[i]] += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
+        out[place(i)] += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
     }
 }
 
@@ -195,36 +219,26 @@ impl UnitResponse {
     /// [`UnitResponse::at`] gives it.
     pub(crate) fn add_scaled(&self, f: f64, out: &mut [f64], layout: RailLayout<'_>) {
         let rows = self.rows();
+        if self.term_count < 4 {
+            // A point at a constrained end: fewer columns.
+            for i in rows {
+                out[layout.at(i)] += f * self.at(i);
+            }
+            return;
+        }
+        // The usual point, inside the line: 4 columns.
         let column = |t: usize| &self.columns[self.terms[t].0][rows.clone()];
-        let [w0, w1, w2, w3] = self.terms.map(|(_, w)| w);
+        let columns = [column(0), column(1), column(2), column(3)];
+        let w = self.terms.map(|(_, w)| w);
+        let n = rows.len();
         match layout {
             RailLayout::Strided(stride, lane) => {
-                let out = out[rows.start * stride..]
-                    .iter_mut()
-                    .skip(lane)
-                    .step_by(stride);
-                if self.term_count == 4 {
-                    // The usual point, inside the line: 4 columns, unrolled.
-                    let (c0, c1, c2, c3) = (column(0), column(1), column(2), column(3));
-                    for (i, o) in out.take(rows.len()).enumerate() {
-                        *o += f * (((0.0 + w0 * c0[i]) + w1 * c1[i]) + w2 * c2[i] + w3 * c3[i]);
-                    }
-                } else {
-                    for (i, o) in rows.clone().zip(out) {
-                        *o += f * self.at(i);
-                    }
-                }
+                let first = rows.start * stride + lane;
+                add_at(f, w, columns, n, |i| first + i * stride, out);
             }
             RailLayout::Slots(slots) => {
-                let slots = &slots[rows.clone()];
-                if self.term_count == 4 {
-                    let columns = [column(0), column(1), column(2), column(3)];
-                    add_at_slots(f, [w0, w1, w2, w3], columns, slots, out);
-                } else {
-                    for (i, &slot) in rows.clone().zip(slots) {
-                        out[slot] += f * self.at(i);
-                    }
-                }
+                let slots = &slots[rows];
+                add_at(f, w, columns, n, |i| slots[i], out);
             }
         }
     }
@@ -461,8 +475,9 @@ mod tests {
                 want[slot] += f * s;
             }
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let place = |i: usize| slots[i];
             let mut out = fresh.clone();
-            add_at_slots_in_blocks(Portable, f, w, c, &slots, &mut out);
+            add_in_blocks(Portable, f, w, c, n, place, &mut out);
             assert!(bits(&out) == bits(&want), "portable, n = {n}");
             #[cfg(target_arch = "x86_64")]
             {
@@ -476,7 +491,7 @@ mod tests {
                         s: &[usize],
                         out: &mut [f64],
                     ) {
-                        add_at_slots_in_blocks(o, f, w, c, s, out);
+                        add_in_blocks(o, f, w, c, s.len(), |i| s[i], out);
                     }
                     let mut out = fresh.clone();
                     // SAFETY: detected.
@@ -493,7 +508,7 @@ mod tests {
                         s: &[usize],
                         out: &mut [f64],
                     ) {
-                        add_at_slots_in_blocks(o, f, w, c, s, out);
+                        add_in_blocks(o, f, w, c, s.len(), |i| s[i], out);
                     }
                     let mut out = fresh.clone();
                     // SAFETY: detected.
@@ -502,7 +517,7 @@ mod tests {
                 }
             }
             let mut out = fresh.clone();
-            add_at_slots(f, w, c, &slots, &mut out);
+            add_at(f, w, c, n, place, &mut out);
             assert!(bits(&out) == bits(&want), "dispatched, n = {n}");
         }
     }
