@@ -557,6 +557,10 @@ struct Train<'a> {
     interiors: [Interior; MAX_PANTOGRAPHS],
     positions: [f64; MAX_PANTOGRAPHS],
     forces: [f64; MAX_PANTOGRAPHS],
+    /// The step's contact forces as loads on the rail's DOFs, `(row, f · N(x))`: the first
+    /// `load_count` ([`Train::contact_loads`]).
+    loads: [(usize, f64); 4 * MAX_PANTOGRAPHS],
+    load_count: usize,
 }
 
 impl<'a> Train<'a> {
@@ -670,6 +674,8 @@ impl<'a> Train<'a> {
             interiors: [Interior::default(); MAX_PANTOGRAPHS],
             positions: [0.0; MAX_PANTOGRAPHS],
             forces: [0.0; MAX_PANTOGRAPHS],
+            loads: [(0, 0.0); 4 * MAX_PANTOGRAPHS],
+            load_count: 0,
         })
     }
 
@@ -746,6 +752,15 @@ impl<'a> Train<'a> {
         for (u, &f) in units.iter().zip(forces.iter()) {
             u.rail_unit.add_scaled(f, rail_free, layout);
         }
+        self.load_count = 0;
+        for ((eqs, weights), &f) in at[..np].iter().zip(forces.iter()) {
+            for (eq, &w) in eqs.iter().zip(weights) {
+                if let Some(e) = *eq {
+                    self.loads[self.load_count] = (e, f * w);
+                    self.load_count += 1;
+                }
+            }
+        }
         self.history.time.push(t);
         for k in 0..np {
             let f = forces[k];
@@ -784,16 +799,12 @@ impl<'a> Train<'a> {
 
     /// The loads of the last step's contact forces on the rail's DOFs, `(row, f · N(x))`:
     /// what their unit responses added to the rail's displacement.
+    ///
+    /// Kept by [`Train::step`] in an array: made here as a chain of `flat_map` and
+    /// `filter_map`, the partitioned rail's extension from it cost 1.4 % of a run's time loop
+    /// (perf, session 24).
     fn contact_loads(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let np = self.interaction.collectors.len();
-        self.at[..np]
-            .iter()
-            .zip(&self.forces)
-            .flat_map(|((eqs, weights), &f)| {
-                eqs.iter()
-                    .zip(weights)
-                    .filter_map(move |(eq, &w)| eq.map(|e| (e, f * w)))
-            })
+        self.loads[..self.load_count].iter().copied()
     }
 
     /// The histories, once the run has ended.
