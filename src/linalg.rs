@@ -1184,7 +1184,10 @@ trait RowValues<O: LaneOps>: Copy {
     /// `lower[3 i ..= 3 i + 2]`.
     fn lower_row(self, i: usize) -> [O::V; 3];
     /// Panics unless the values are those of `n` rows: checked once, so that the compiler
-    /// can drop the checks of each row's reads.
+    /// can drop the checks of each row's reads. Written out in each implementation: one
+    /// provided method over the three lengths (one assert instead of two) made the
+    /// partitioned rail's step 10–15 % slower (medians 1.07–1.32 against 0.93–1.18 µs, the
+    /// two binaries in turn, session 24).
     fn assert_rows(self, n: usize);
 }
 
