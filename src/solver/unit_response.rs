@@ -63,71 +63,64 @@ pub(crate) struct UnitResponse {
     rows: Range<usize>,
 }
 
+/// `f s[i] = f Σ_t w_t c_t[i]` for the rows `i < n` of the columns `c`.
+#[derive(Clone, Copy)]
+struct Scaled<'a> {
+    f: f64,
+    w: [f64; 4],
+    c: [&'a [f64]; 4],
+    n: usize,
+}
+
 /// `out[place(i)] += f s[i]` for `i < n`, with `s[i] = Σ_t w_t c_t[i]` added as
 /// [`UnitResponse::at`] adds it (a multiplication, then an addition: no fused operation, so
-/// the bits are those of `at`).
+/// the bits are those of `at`), in the widest lane arithmetic the processor has.
 ///
 /// Why blocks: a lane's rows (of a lock-step group, or of a partitioned rail) are
 /// [`LANES`] values apart, so the additions are scattered. Computed row by row with them, the
 /// sums were scalar, the loop unrolled with its registers spilled (≈ 25 instructions per row).
 /// A block of [`LANES`] rows' sums, from the contiguous columns, is a few lane-vector
 /// operations; what is left per row is the scattered addition itself.
-fn add_at<P: Fn(usize) -> usize>(
-    f: f64,
-    w: [f64; 4],
-    c: [&[f64]; 4],
-    n: usize,
-    place: P,
-    out: &mut [f64],
-) {
+fn add_at<P: Fn(usize) -> usize>(s: Scaled<'_>, place: P, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if let Some(o) = Avx512::detect() {
-        #[target_feature(enable = "avx512f")]
-        fn with<P: Fn(usize) -> usize>(
-            o: Avx512,
-            f: f64,
-            w: [f64; 4],
-            c: [&[f64]; 4],
-            n: usize,
-            place: P,
-            out: &mut [f64],
-        ) {
-            add_in_blocks(o, f, w, c, n, place, out);
-        }
         // SAFETY: the processor has AVX-512F.
-        return unsafe { with(o, f, w, c, n, place, out) };
+        return unsafe { add_in_blocks_avx512(o, s, place, out) };
     }
     #[cfg(target_arch = "x86_64")]
     if let Some(o) = Avx::detect() {
-        #[target_feature(enable = "avx,fma")]
-        fn with<P: Fn(usize) -> usize>(
-            o: Avx,
-            f: f64,
-            w: [f64; 4],
-            c: [&[f64]; 4],
-            n: usize,
-            place: P,
-            out: &mut [f64],
-        ) {
-            add_in_blocks(o, f, w, c, n, place, out);
-        }
         // SAFETY: the processor has AVX and FMA.
-        return unsafe { with(o, f, w, c, n, place, out) };
+        return unsafe { add_in_blocks_avx(o, s, place, out) };
     }
-    add_in_blocks(Portable, f, w, c, n, place, out);
+    add_in_blocks(Portable, s, place, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn add_in_blocks_avx512<P: Fn(usize) -> usize>(
+    o: Avx512,
+    s: Scaled<'_>,
+    place: P,
+    out: &mut [f64],
+) {
+    add_in_blocks(o, s, place, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+fn add_in_blocks_avx<P: Fn(usize) -> usize>(o: Avx, s: Scaled<'_>, place: P, out: &mut [f64]) {
+    add_in_blocks(o, s, place, out);
 }
 
 #[inline(always)]
 fn add_in_blocks<O: LaneOps, P: Fn(usize) -> usize>(
     o: O,
-    f: f64,
-    [w0, w1, w2, w3]: [f64; 4],
-    [c0, c1, c2, c3]: [&[f64]; 4],
-    n: usize,
+    Scaled { f, w, c, n }: Scaled<'_>,
     place: P,
     out: &mut [f64],
 ) {
-    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+    let [w0, w1, w2, w3] = w;
+    let (c0, c1, c2, c3) = (&c[0][..n], &c[1][..n], &c[2][..n], &c[3][..n]);
     let blocks = n / LANES * LANES;
     let (fv, zero) = (o.splat(f), o.zero());
     let (v0, v1, v2, v3) = (o.splat(w0), o.splat(w1), o.splat(w2), o.splat(w3));
@@ -228,17 +221,20 @@ impl UnitResponse {
         }
         // The usual point, inside the line: 4 columns.
         let column = |t: usize| &self.columns[self.terms[t].0][rows.clone()];
-        let columns = [column(0), column(1), column(2), column(3)];
-        let w = self.terms.map(|(_, w)| w);
-        let n = rows.len();
+        let scaled = Scaled {
+            f,
+            w: self.terms.map(|(_, w)| w),
+            c: [column(0), column(1), column(2), column(3)],
+            n: rows.len(),
+        };
         match layout {
             RailLayout::Strided(stride, lane) => {
                 let first = rows.start * stride + lane;
-                add_at(f, w, columns, n, |i| first + i * stride, out);
+                add_at(scaled, |i| first + i * stride, out);
             }
             RailLayout::Slots(slots) => {
                 let slots = &slots[rows];
-                add_at(f, w, columns, n, |i| slots[i], out);
+                add_at(scaled, |i| slots[i], out);
             }
         }
     }
@@ -476,48 +472,27 @@ mod tests {
             }
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             let place = |i: usize| slots[i];
+            let scaled = Scaled { f, w, c, n };
             let mut out = fresh.clone();
-            add_in_blocks(Portable, f, w, c, n, place, &mut out);
+            add_in_blocks(Portable, scaled, place, &mut out);
             assert!(bits(&out) == bits(&want), "portable, n = {n}");
             #[cfg(target_arch = "x86_64")]
             {
                 if let Some(o) = Avx::detect() {
-                    #[target_feature(enable = "avx,fma")]
-                    fn with(
-                        o: Avx,
-                        f: f64,
-                        w: [f64; 4],
-                        c: [&[f64]; 4],
-                        s: &[usize],
-                        out: &mut [f64],
-                    ) {
-                        add_in_blocks(o, f, w, c, s.len(), |i| s[i], out);
-                    }
                     let mut out = fresh.clone();
                     // SAFETY: detected.
-                    unsafe { with(o, f, w, c, &slots, &mut out) };
+                    unsafe { add_in_blocks_avx(o, scaled, place, &mut out) };
                     assert!(bits(&out) == bits(&want), "AVX, n = {n}");
                 }
                 if let Some(o) = Avx512::detect() {
-                    #[target_feature(enable = "avx512f")]
-                    fn with(
-                        o: Avx512,
-                        f: f64,
-                        w: [f64; 4],
-                        c: [&[f64]; 4],
-                        s: &[usize],
-                        out: &mut [f64],
-                    ) {
-                        add_in_blocks(o, f, w, c, s.len(), |i| s[i], out);
-                    }
                     let mut out = fresh.clone();
                     // SAFETY: detected.
-                    unsafe { with(o, f, w, c, &slots, &mut out) };
+                    unsafe { add_in_blocks_avx512(o, scaled, place, &mut out) };
                     assert!(bits(&out) == bits(&want), "AVX-512, n = {n}");
                 }
             }
             let mut out = fresh.clone();
-            add_at(f, w, c, n, place, &mut out);
+            add_at(scaled, place, &mut out);
             assert!(bits(&out) == bits(&want), "dispatched, n = {n}");
         }
     }
