@@ -120,12 +120,13 @@ LONG_CALLS = {
 cases = [rocs.Case.reference()] * 6000
 call = lambda: rocs.simulate_many(cases, 120, threads=2)
 """,
-    # One run on a long line with a small step: about 12–20 s (2.9 million steps) in the
+    # One run on a long line with a small step: about 11–20 s (5.8 million steps) in the
     # solver's time loop, which answered Ctrl-C only when the run ended. (At Δt = 1e-5 the
-    # run took 6 s in session 19's fast minutes: too close to the wait plus twice the bound.)
+    # run took 6 s in session 19's fast minutes, at 5e-6 5.4 s in session 24's: too close to
+    # the wait plus twice the bound, 6 s.)
     "simulate": """
 case = rocs.Case.reference()
-case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 5e-6})
+case.update({"line.n_spans": 60, "evaluation.last_span": 50, "simulation.time_step": 2.5e-6})
 call = lambda: rocs.simulate(case, 120)
 """,
     # The same run, then with twice its steps (Δt/2) and with twice its elements: about 60 s
@@ -154,7 +155,7 @@ WAIT = {"optimise": 8.0}
 # not scale so simply; their wait of 8 s is a quarter of the 30 s they take.)
 TENTH_CALLS = {
     "simulate_many": LONG_CALLS["simulate_many"].replace("* 6000", "* 600"),
-    "simulate": LONG_CALLS["simulate"].replace("5e-6", "5e-5"),
+    "simulate": LONG_CALLS["simulate"].replace("2.5e-6", "2.5e-5"),
     "check_discretisation": LONG_CALLS["check_discretisation"].replace("1e-5", "1e-4"),
 }
 BOUND = {"simulate_many": 5.0, "simulate": 2.0, "check_discretisation": 2.0, "optimise": 2.0}
