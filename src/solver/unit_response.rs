@@ -208,8 +208,8 @@ impl UnitResponse {
         self.rows.clone()
     }
 
-    /// `out[i · stride + lane] += f s[i]` for every row `i` of `s`, with `s[i]` as
-    /// [`UnitResponse::at`] gives it.
+    /// `out[layout.at(i)] += f s[i]` for every row `i` of `s`, with `s[i]` as
+    /// [`UnitResponse::at`] gives it (the usual 4-column point through [`add_at`]).
     pub(crate) fn add_scaled(&self, f: f64, out: &mut [f64], layout: RailLayout<'_>) {
         let rows = self.rows();
         if self.term_count < 4 {
