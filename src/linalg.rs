@@ -1039,10 +1039,11 @@ impl LaneBand {
     ) {
         assert!(x.len() == n && load.len() == n && n > 6);
         m.assert_rows(n);
+        let mut inputs = inputs;
         if O::RING_IN_REGISTERS {
-            Self::first_pass_in_ring(n, o, m, x, load, inputs);
+            Self::first_pass_in_ring(n, o, m, x, load, &mut inputs);
         } else {
-            Self::first_pass_by_rows(n, o, m, x, load, inputs);
+            Self::first_pass_by_rows(n, o, m, x, load, &mut inputs);
         }
         // Backward, from the end; L[i + 1 + d][i] is lower[3 (i + 1 + d) + 2 − d].
         for i in (n - 3..n).rev() {
@@ -1052,14 +1053,13 @@ impl LaneBand {
             }
             x[i] = s;
         }
-        let (mut w0, mut w1, mut w2) = (x[n - 3], x[n - 2], x[n - 1]);
-        for i in (0..n - 3).rev() {
-            let mut s = x[i];
-            s = o.mul_sub(s, m.lower(3 * (i + 3)), w2);
-            s = o.mul_sub(s, m.lower(3 * (i + 2) + 1), w1);
-            s = o.mul_sub(s, m.lower(3 * (i + 1) + 2), w0);
-            x[i] = s;
-            (w0, w1, w2) = (s, w0, w1);
+        let mut w = (x[n - 3], x[n - 2], x[n - 1]);
+        for i in (3..n - 3).rev() {
+            let s = backward(o, m, i, x[i], &mut w);
+            x[i] = inputs.solved(i, s);
+        }
+        for i in (0..3).rev() {
+            x[i] = backward(o, m, i, x[i], &mut w);
         }
     }
 
@@ -1120,13 +1120,13 @@ impl LaneBand {
     /// The first pass row by row, each row's whole band read (its upper part from the rows
     /// below), the inputs 3 rows ahead in a ring of 8 on the stack.
     #[inline(always)]
-    fn first_pass_by_rows<O: LaneOps>(
+    fn first_pass_by_rows<O: LaneOps, I: ProductInputs<O::V>>(
         n: usize,
         o: O,
         m: impl RowValues<O>,
         x: &mut [O::V],
         load: &[O::V],
-        mut inputs: impl ProductInputs<O::V>,
+        mut inputs: I,
     ) {
         let (mut p, mut q) = ([o.zero(); 8], [o.zero(); 8]);
         for j in 0..3 {
@@ -1138,7 +1138,7 @@ impl LaneBand {
         let mut head = [o.zero(); 3];
         for i in 0..3 {
             (p[(i + 3) & 7], q[(i + 3) & 7]) = inputs.row(i + 3, x[i + 3]);
-            let s = product_row(o, m, n, i, &p, &q, load[i]);
+            let s = product_row::<O, I>(o, m, n, i, &p, &q, load[i]);
             x[i] = forward_head(o, m, i, s, &mut head);
         }
         let mut w = head;
@@ -1160,7 +1160,7 @@ impl LaneBand {
             row(i, i & 7, x);
         }
         for i in n - 3..n {
-            let s = product_row(o, m, n, i, &p, &q, load[i]);
+            let s = product_row::<O, I>(o, m, n, i, &p, &q, load[i]);
             x[i] = forward(o, m, i, s, &mut w);
         }
     }
@@ -1321,13 +1321,13 @@ impl<V: Copy> Ring<V> {
     /// with 8 values read per row instead of 14. Row `i − 3` has all its terms after this
     /// time: its sum is returned.
     #[inline(always)]
-    fn time<O: LaneOps<V = V>>(
+    fn time<O: LaneOps<V = V>, I: ProductInputs<V>>(
         &mut self,
         o: O,
         m: impl RowValues<O>,
         i: usize,
         x: &[V],
-        inputs: &mut impl ProductInputs<V>,
+        inputs: &mut I,
     ) -> V {
         let (p, q) = inputs.row(i, x[i]);
         let [_, p1, p2, p3] = self.p;
@@ -1336,17 +1336,35 @@ impl<V: Copy> Ring<V> {
         self.q = [q1, q2, q3, q];
         let band = m.lower_band(i);
         let [_, mut s1, mut s2, mut s3] = self.sums;
-        s1 = product_term(o, s1, (band[0], p), (band[1], q));
-        s2 = product_term(o, s2, (band[2], p), (band[3], q));
-        s3 = product_term(o, s3, (band[4], p), (band[5], q));
+        s1 = lane_term::<O, I>(o, s1, (band[0], p), (band[1], q));
+        s2 = lane_term::<O, I>(o, s2, (band[2], p), (band[3], q));
+        s3 = lane_term::<O, I>(o, s3, (band[4], p), (band[5], q));
         let mut sum = o.zero();
         for d in 0..4 {
             let term = ((band[2 * d], self.p[d]), (band[2 * d + 1], self.q[d]));
-            sum = product_term(o, sum, term.0, term.1);
+            sum = lane_term::<O, I>(o, sum, term.0, term.1);
         }
         self.sums = [s1, s2, s3, sum];
         s1
     }
+}
+
+/// Row `i < n − 3`'s backward substitution, `s` its value after the forward one and `w` the
+/// rows `i + 1 ..= i + 3` (shifted to start with row `i`'s).
+#[inline(always)]
+fn backward<O: LaneOps>(
+    o: O,
+    m: impl RowValues<O>,
+    i: usize,
+    s: O::V,
+    (w0, w1, w2): &mut (O::V, O::V, O::V),
+) -> O::V {
+    let mut s = s;
+    s = o.mul_sub(s, m.lower(3 * (i + 3)), *w2);
+    s = o.mul_sub(s, m.lower(3 * (i + 2) + 1), *w1);
+    s = o.mul_sub(s, m.lower(3 * (i + 1) + 2), *w0);
+    (*w0, *w1, *w2) = (s, *w0, *w1);
+    s
 }
 
 /// Row `r < 3`'s forward substitution, `s` its right-hand side and `head` the rows before it,
@@ -1386,7 +1404,7 @@ fn forward<O: LaneOps>(o: O, m: impl RowValues<O>, r: usize, s: O::V, w: &mut [O
 /// `p` and `q` hold row `j` at `j & 7`. A function, not a closure, so that it is compiled with
 /// the instruction set of the kernel it is inlined into.
 #[inline(always)]
-fn product_row<O: LaneOps>(
+fn product_row<O: LaneOps, I: ProductInputs<O::V>>(
     o: O,
     m: impl RowValues<O>,
     n: usize,
@@ -1405,7 +1423,7 @@ fn product_row<O: LaneOps>(
             8 * j + 2 * (6 - d)
         };
         let (a, b) = (m.product(at), m.product(at + 1));
-        acc = product_term(o, acc, (a, p[j & 7]), (b, q[j & 7]));
+        acc = lane_term::<O, I>(o, acc, (a, p[j & 7]), (b, q[j & 7]));
     }
     o.add(acc, load)
 }
@@ -1417,14 +1435,14 @@ fn product_row<O: LaneOps>(
 /// Without the loop's bounds, branches and index arithmetic, the row is half the instructions.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn interior_row<O: LaneOps>(
+fn interior_row<O: LaneOps, I: ProductInputs<O::V>>(
     o: O,
     m: impl RowValues<O>,
     i: usize,
     slot: usize,
     x: &mut [O::V],
     load: &[O::V],
-    inputs: &mut impl ProductInputs<O::V>,
+    inputs: &mut I,
     (p, q): (&mut [O::V; 8], &mut [O::V; 8]),
     w: &mut [O::V; 3],
 ) {
@@ -1435,7 +1453,7 @@ fn interior_row<O: LaneOps>(
     let mut acc = o.zero();
     for d in 0..7 {
         let j = (slot + d + 5) & 7;
-        acc = product_term(o, acc, (band[2 * d], p[j]), (band[2 * d + 1], q[j]));
+        acc = lane_term::<O, I>(o, acc, (band[2 * d], p[j]), (band[2 * d + 1], q[j]));
     }
     x[i] = forward(o, m, i, o.add(acc, load[i]), w);
 }
@@ -1445,8 +1463,47 @@ fn interior_row<O: LaneOps>(
 /// compiled with the instruction set of the kernel (a closure would be compiled without it,
 /// and every vector operation in it would become a call).
 pub(crate) trait ProductInputs<V> {
+    /// Whether the product has its second matrix: without it the kernel computes `A p + load`,
+    /// ignores `q` and reads none of `B`'s stored values (one multiply-add per term instead of
+    /// two; the partitioned rail's one-matrix step, [`crate::solver::partitioned`]).
+    const SECOND: bool = true;
     /// `(p[j], q[j])`.
     fn row(&mut self, j: usize, x: V) -> (V, V);
+    /// What is stored as row `3 ≤ i < n − 3` of the solution once it is solved, `s` (the
+    /// other rows store `s`): a value added there rides in the backward pass's shadow, which
+    /// waits on its chain.
+    #[inline(always)]
+    fn solved(&mut self, _i: usize, s: V) -> V {
+        s
+    }
+}
+
+impl<V, I: ProductInputs<V>> ProductInputs<V> for &mut I {
+    const SECOND: bool = I::SECOND;
+    #[inline(always)]
+    fn row(&mut self, j: usize, x: V) -> (V, V) {
+        (**self).row(j, x)
+    }
+    #[inline(always)]
+    fn solved(&mut self, i: usize, s: V) -> V {
+        (**self).solved(i, s)
+    }
+}
+
+/// A lane kernel's term `(a, x), (b, z)`: [`product_term`], or `a x + acc` alone when the
+/// inputs `I` have no second matrix.
+#[inline(always)]
+fn lane_term<O: LaneOps, I: ProductInputs<O::V>>(
+    o: O,
+    acc: O::V,
+    first: (O::V, O::V),
+    second: (O::V, O::V),
+) -> O::V {
+    if I::SECOND {
+        product_term(o, acc, first, second)
+    } else {
+        o.mul_add(first.0, first.1, acc)
+    }
 }
 
 /// The arithmetic of a lock-step group: [`LANES`] `f64` at a time, each operation one IEEE

@@ -59,6 +59,18 @@
 //! the designs' objectives 1.5e-12; DIRECT's optimum 2.8e-12. NN-GA's and EGO's searches took
 //! other paths again: NN-GA ended at 4.554 instead of 4.524, EGO at 4.351 instead of 4.151.
 //!
+//! Regenerated again for issue 12 in session 25 (`tools/repin.sh`), when the partitioned rail
+//! of a run alone began to need one matrix product per step instead of two (its damping split
+//! into Rayleigh's `αM + βK` and the supports' dampers, so that the stiffness part goes through
+//! the effective matrix without a solve: `solver::partitioned`'s module docs; the same scheme,
+//! other rounding). Studies are solved as before: the Sobol indices and the sweep did not
+//! change, to the byte. Against the session-22 pin: the statistics at most 4.0e-12 relative
+//! (the filtered minimum at 150 km/h, 36.3596404009 → 36.3596404011 N), σ at most 2.7e-12 (at
+//! 120 km/h, which is also the nominal design's objective); the converged default's at most
+//! 1.1e-11 (its filtered minimum at 150 km/h, 36.6417253622 → 36.6417253626 N); NN-GA's optimum
+//! 2.7e-13 and CMA-ES's 7.5e-13 (same paths). EGO took another path again: 4.134 instead of
+//! 4.351.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change

@@ -28,6 +28,22 @@ pub struct Structure {
     /// Constant load vector \[N\]: gravity, and on a rail the loads of the supports'
     /// installation (pre-loads of levelled supports, height offsets `k d`).
     pub gravity_load: Vec<f64>,
+    /// How `damping` is made, where it is Rayleigh damping plus dampers on single DOFs (a
+    /// rail): the partitioned rail's step uses it to need one matrix product instead of two
+    /// ([`crate::solver::partitioned`]). `None`: no such form is known.
+    pub damping_parts: Option<DampingParts>,
+}
+
+/// `C = α M + β K + D`, `D` diagonal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DampingParts {
+    /// Mass-proportional coefficient α \[1/s\].
+    pub alpha: f64,
+    /// Stiffness-proportional coefficient β \[s\].
+    pub beta: f64,
+    /// The non-zero diagonal entries of `D`, `(equation, value [N s/m])`, in increasing
+    /// equation.
+    pub dampers: Vec<(usize, f64)>,
 }
 
 /// The rail model: mesh, DOF map and assembled structure.
@@ -311,6 +327,11 @@ impl RailModel {
         }
         let rayleigh = m.linear_combination(damping.alpha, &k, damping.beta);
         let c = rayleigh.linear_combination(1.0, &discrete_damping, 1.0);
+        // (The dampers are 1 × 1 elements: `discrete_damping` is diagonal.)
+        let dampers = (0..n)
+            .map(|i| (i, discrete_damping.get(i, i)))
+            .filter(|&(_, c)| c != 0.0)
+            .collect();
         RailModel {
             mesh,
             dofs,
@@ -320,6 +341,11 @@ impl RailModel {
                 damping: c,
                 stiffness: k,
                 gravity_load,
+                damping_parts: Some(DampingParts {
+                    alpha: damping.alpha,
+                    beta: damping.beta,
+                    dampers,
+                }),
             },
             interiors,
         }
@@ -442,6 +468,7 @@ pub fn pantograph_structure(p: &Pantograph) -> Structure {
         damping: c,
         stiffness: k,
         gravity_load: vec![0.0; n],
+        damping_parts: None,
     }
 }
 
@@ -459,6 +486,59 @@ mod tests {
         assert_eq!(s.stiffness.get(2, 2), 6754.0 + 40687.0);
         assert_eq!(s.stiffness.get(2, 0), 0.0);
         assert_eq!(s.damping.get(2, 2), 0.2 + 1.14);
+    }
+
+    /// `damping_parts` rebuilds the damping matrix: `α M + β K` plus the dampers, on the
+    /// support nodes' vertical DOFs, each `supports.damping` (with one support overridden).
+    #[test]
+    fn the_damping_parts_make_the_damping_matrix() {
+        let mut tree = crate::case::CaseTree::reference();
+        for set in [
+            "supports.damping=35",
+            "supports.overrides=[{ index = 4, damping = 7.5 }]",
+        ] {
+            tree.set_assignment(set).unwrap();
+        }
+        let case = tree.build().unwrap();
+        let rail = RailModel::vertical_from_case(&case).unwrap();
+        let s = &rail.structure;
+        let parts = s.damping_parts.as_ref().unwrap();
+        assert_eq!(
+            (parts.alpha, parts.beta),
+            (case.damping.alpha, case.damping.beta)
+        );
+        let supports: Vec<usize> = rail
+            .mesh
+            .support_nodes
+            .iter()
+            .map(|&node| rail.dofs.equation(node, Dof::Vertical).unwrap())
+            .collect();
+        let expected: Vec<(usize, f64)> = supports
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (i, if k == 4 { 7.5 } else { 35.0 }))
+            .collect();
+        assert_eq!(parts.dampers, expected);
+        let n = s.mass.size();
+        for i in 0..n {
+            for j in i.saturating_sub(3)..=i {
+                let d = parts
+                    .dampers
+                    .iter()
+                    .find(|&&(e, _)| i == j && e == i)
+                    .map_or(0.0, |&(_, c)| c);
+                let rebuilt =
+                    parts.alpha * s.mass.get(i, j) + parts.beta * s.stiffness.get(i, j) + d;
+                let c = s.damping.get(i, j);
+                assert!(
+                    (c - rebuilt).abs() <= 1e-15 * c.abs().max(d),
+                    "({i}, {j}): {c} {rebuilt}"
+                );
+            }
+        }
+        assert!(pantograph_structure(&case.pantograph)
+            .damping_parts
+            .is_none());
     }
 
     #[test]

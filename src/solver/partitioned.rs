@@ -17,12 +17,32 @@
 //! `f_{n+1} + M (a₀u + a₂v + a₃a) + C (a₁u + a₄v + a₅a)` is
 //! `f_{n+1} + a₃ f_n + P u_n + Q v_n`, `P = a₀M + a₁C − a₃K`, `Q = a₂M + (1 − a₃)C` (the
 //! `a₅ C a` term is zero when `γ = 2β`), and the corrector is `v_{n+1} = (2/Δt)(u_{n+1} − u_n) − v_n`
-//! (subtract Newmark's two updates). Still one product with two matrices per row, but neither
-//! the six multiply-adds of its inputs nor the acceleration's load and store: 7–8 % less
-//! time per run (session 22). Its price: the loads of the step before beyond the constant ones
-//! (the contact forces) are handed over with each new displacement
-//! ([`PartitionedRail::advance_in_place`]); `f_0 = K u₀` (at rest, `v₀ = a₀ = 0`), so the
-//! first step is Newmark's. Other `γ, β` are solved sequentially.
+//! (subtract Newmark's two updates). Neither the six multiply-adds of its inputs nor the
+//! acceleration's load and store: 7–8 % less time per run (session 22). Its price: the loads
+//! of the step before beyond the constant ones (the contact forces) are handed over with each
+//! new displacement ([`PartitionedRail::advance_in_place`]); `f_0 = K u₀` (at rest,
+//! `v₀ = a₀ = 0`), so the first step is Newmark's. Other `γ, β` are solved sequentially.
+//!
+//! **One matrix product instead of two** (session 25). A rail's damping is
+//! `C = αM + βK + D` (Rayleigh damping and the supports' dampers, `D` diagonal:
+//! [`crate::assembly::DampingParts`]), so `K̂ = c_M M + d K + a₁ D` with `c_M = a₀ + a₁α`,
+//! `d = 1 + a₁β`, and `K = (K̂ − c_M M − a₁D)/d`. Putting that into `P u + Q v` leaves
+//! `K̂ w + M m + D e` with
+//! * `w = ω_u u + ω_v v`, `ω_u = (a₁β − a₃)/d`, `ω_v = (1 − a₃)β/d`;
+//! * `m = μ_u u + μ_v v`, `μ_u = c_M (1 − ω_u)`, `μ_v = a₂ + (1 − a₃)α − c_M ω_v`;
+//! * `e = ε_u u + ε_v v`, `ε_u = a₁(1 − ω_u)`, `ε_v = 1 − a₃ − a₁ω_v`;
+//!
+//! so that `u_{n+1} = w + K̂⁻¹(f_{n+1} + a₃f_n + M m + D e)`: the `K̂ w` needs no solve. Each
+//! row has one product with `M` (7 multiply-adds) instead of `P` and `Q` (14); `D e` is added
+//! to the loads of the few rows with a damper, and `w` to each row as the backward pass
+//! solves it (in the shadow of its chain; the partitions' first and last 3 rows after the
+//! separators have read them). The time loop of the reference run took 0.87–0.90 × the
+//! two-matrix form's (see the README's Performance). The algebra is exact; in floating point
+//! `K̂` is not exactly `c_M M + d K + a₁D`, so the results move at rounding's level (the tests
+//! below: one step within 1.1e-15 of the largest displacement of the sequential solve, 400
+//! steps within the spread of rounding).
+//! A structure without these parts (`Structure::damping_parts` `None`) is solved
+//! sequentially.
 //!
 //! The operations are not those of [`NewmarkSystem`]'s sequential solve, so the results agree
 //! with it to rounding, not bit for bit.
@@ -79,14 +99,21 @@ pub struct PartitionedRail {
     load: Vec<LaneVector>,
     /// The step before's loads beyond the constant ones, `(place in x, a₃ × force [N])`.
     forces: Vec<(usize, f64)>,
-    /// `(P, Q)` between each of the partitions' first 3 rows (`first[e][k]`, lane `p`) and
-    /// row `k` of the separator above (zero for the first partition), and between their last
-    /// 3 rows and the separator below (`last`).
-    first: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
-    last: [[(LaneVector, LaneVector); SEPARATOR_ROWS]; 3],
-    /// `(P, Q, K̂)` between separator row `k` and each of its [`NEIGHBOURS`]
-    /// (`band[k][t]`, separator layout; zero outside the band).
-    band_at_separators: [[(LaneVector, LaneVector, LaneVector); NEIGHBOURS]; SEPARATOR_ROWS],
+    /// The one-matrix form's weights (module docs): `m = μ_u u + μ_v v`, `e = ε_u u + ε_v v`,
+    /// `w = ω_u u + ω_v v`.
+    inertia: (f64, f64),
+    dampers_weights: (f64, f64),
+    identity: (f64, f64),
+    /// The dampers `D`, `(place in x, D_ii [N s/m])`.
+    dampers: Vec<(usize, f64)>,
+    /// `M` between each of the partitions' first 3 rows (`first[e][k]`, lane `p`) and row `k`
+    /// of the separator above (zero for the first partition), and between their last 3 rows
+    /// and the separator below (`last`).
+    first: [[LaneVector; SEPARATOR_ROWS]; 3],
+    last: [[LaneVector; SEPARATOR_ROWS]; 3],
+    /// `(M, K̂)` between separator row `k` and each of its [`NEIGHBOURS`] (`band[k][t]`,
+    /// separator layout; zero outside the band).
+    band_at_separators: [[(LaneVector, LaneVector); NEIGHBOURS]; SEPARATOR_ROWS],
     /// `S⁻¹` by columns in the rail's order of the separator rows: where that row's
     /// right-hand side is in the separator layout (flattened), and the column in it. A product
     /// of independent sums held in registers, where a solve would be two chains.
@@ -112,22 +139,40 @@ pub struct PartitionedRail {
 struct TwoVectorUpdate<'a, O: LaneOps, const ADVANCE: bool> {
     o: O,
     rate: O::V,
+    /// `(μ_u, μ_v)`: the product's input is `m = μ_u u + μ_v v`.
+    inertia: (O::V, O::V),
+    /// `(ω_u, ω_v)`: `w = ω_u u + ω_v v` is added to the solved rows.
+    identity: (O::V, O::V),
     u: &'a mut [O::V],
     v: &'a mut [O::V],
 }
 
 impl<O: LaneOps, const ADVANCE: bool> ProductInputs<O::V> for TwoVectorUpdate<'_, O, ADVANCE> {
+    const SECOND: bool = false;
     #[inline(always)]
     fn row(&mut self, j: usize, u1: O::V) -> (O::V, O::V) {
         let (u, v) = (self.u[j], self.v[j]);
-        if ADVANCE {
+        let (u, v) = if ADVANCE {
             let v1 = corrected(self.o, self.rate, (u, v), u1);
             (self.u[j], self.v[j]) = (u1, v1);
             (u1, v1)
         } else {
             (u, v)
-        }
+        };
+        let m = combined(self.o, self.inertia, (u, v));
+        (m, m)
     }
+    #[inline(always)]
+    fn solved(&mut self, i: usize, s: O::V) -> O::V {
+        self.o
+            .add(s, combined(self.o, self.identity, (self.u[i], self.v[i])))
+    }
+}
+
+/// `a u + b v` for the weights `(a, b)`.
+#[inline(always)]
+fn combined<O: LaneOps>(o: O, (a, b): (O::V, O::V), (u, v): (O::V, O::V)) -> O::V {
+    o.mul_add(a, u, o.mul(b, v))
 }
 
 /// The two-vector corrector, `v₁ = (2/Δt)(u₁ − u) − v` (`rate = 2/Δt`).
@@ -180,6 +225,9 @@ impl PartitionedRail {
         if b != 3 || structure.damping.bandwidth() != 3 || structure.stiffness.bandwidth() != 3 {
             return Ok(None);
         }
+        let Some(parts) = &structure.damping_parts else {
+            return Ok(None);
+        };
         let min_sep = 3;
         let Some(rest) = n.checked_sub(min_sep * (LANES - 1)) else {
             return Ok(None);
@@ -208,17 +256,20 @@ impl PartitionedRail {
         debug_assert_eq!(next, n);
         let c = settings.coefficients();
         let effective = settings.effective_matrix(structure);
-        // The two-vector form's matrices (module docs).
-        let (m, d, k) = (&structure.mass, &structure.damping, &structure.stiffness);
-        let p_matrix = m
-            .linear_combination(c[0], d, c[1])
-            .linear_combination(1.0, k, -c[3]);
-        let q_matrix = m.linear_combination(c[2], d, 1.0 - c[3]);
+        // The one-matrix form's weights (module docs).
+        let (alpha, beta) = (parts.alpha, parts.beta);
+        let (inertia_weight, d) = (c[0] + c[1] * alpha, 1.0 + c[1] * beta);
+        let identity = ((c[1] * beta - c[3]) / d, (1.0 - c[3]) * beta / d);
+        let inertia = (
+            inertia_weight * (1.0 - identity.0),
+            c[2] + (1.0 - c[3]) * alpha - inertia_weight * identity.1,
+        );
+        let dampers_weights = (c[1] * (1.0 - identity.0), (1.0 - c[3]) - c[1] * identity.1);
+        let (m, k) = (&structure.mass, &structure.stiffness);
+        let none = BandMatrix::zeros(rows, 3);
         let products: Vec<BandPairOperator> = starts
             .iter()
-            .map(|&s| {
-                BandPairOperator::new(&p_matrix.block(s..s + rows), &q_matrix.block(s..s + rows))
-            })
+            .map(|&s| BandPairOperator::new(&m.block(s..s + rows), &none))
             .collect();
         let factors = starts
             .iter()
@@ -266,18 +317,12 @@ impl PartitionedRail {
             std::array::from_fn(|k| lane_vector(&|p| f(p, k)))
         };
         // The partitions' edge rows and the separators they neighbour.
-        let coupling = |i: usize, j: Option<usize>| match j {
-            // (Zero outside the band.)
-            Some(j) => (p_matrix.get(i, j), q_matrix.get(i, j)),
-            None => (0.0, 0.0),
-        };
+        // (Zero outside the band.)
+        let coupling = |i: usize, j: Option<usize>| j.map_or(0.0, |j| m.get(i, j));
         let couplings = |row: &dyn Fn(usize) -> usize,
                          sep: &dyn Fn(usize, usize) -> Option<usize>| {
             std::array::from_fn(|e| {
-                std::array::from_fn(|k| {
-                    let pair = |p: usize| coupling(starts[p] + row(e), sep(p, k));
-                    (lane_vector(&|p| pair(p).0), lane_vector(&|p| pair(p).1))
-                })
+                std::array::from_fn(|k| lane_vector(&|p| coupling(starts[p] + row(e), sep(p, k))))
             })
         };
         let first = couplings(&|e| e, &|p, k| {
@@ -297,8 +342,7 @@ impl PartitionedRail {
                     _ => 0.0,
                 };
                 (
-                    lane_vector(&|p| at(&p_matrix, p)),
-                    lane_vector(&|p| at(&q_matrix, p)),
+                    lane_vector(&|p| at(m, p)),
                     lane_vector(&|p| at(&effective, p)),
                 )
             })
@@ -405,6 +449,10 @@ impl PartitionedRail {
             load: initial.clone(),
             initial,
             forces: Vec::with_capacity(64),
+            inertia,
+            dampers_weights,
+            identity,
+            dampers: parts.dampers.iter().map(|&(i, c)| (slots[i], c)).collect(),
             first,
             last,
             band_at_separators,
@@ -529,23 +577,46 @@ impl PartitionedRail {
                     Some(s) => s_load[s] += f,
                 }
             }
+            // The dampers' `D e`, from the state of this step (the lanes' rows' new state
+            // as the pass below computes it).
+            let (x, u, vel) = (
+                bytemuck::cast_slice::<_, f64>(&self.x),
+                bytemuck::cast_slice::<_, f64>(&self.u),
+                bytemuck::cast_slice::<_, f64>(&self.v),
+            );
+            let (su, sv) = (
+                bytemuck::cast_slice::<_, f64>(&self.su),
+                bytemuck::cast_slice::<_, f64>(&self.sv),
+            );
+            let (eu, ev) = self.dampers_weights;
+            for &(slot, c) in &self.dampers {
+                match slot.checked_sub(rows * LANES) {
+                    None => {
+                        let (u, v) = if self.advanced {
+                            let u1 = x[slot];
+                            (u1, self.rate * (u1 - u[slot]) - vel[slot])
+                        } else {
+                            (u[slot], vel[slot])
+                        };
+                        load[slot] += c * (eu * u + ev * v);
+                    }
+                    Some(s) => s_load[s] += c * (eu * su[s] + ev * sv[s]),
+                }
+            }
         }
         // The separators' couplings into the lanes' edge rows' loads.
-        let (su, sv) = (self.su, self.sv);
-        let mut su_above = [LaneVector::ZERO; SEPARATOR_ROWS];
-        let mut sv_above = [LaneVector::ZERO; SEPARATOR_ROWS];
+        let inertia = (o.splat(self.inertia.0), o.splat(self.inertia.1));
+        let mut sm = [LaneVector::ZERO; SEPARATOR_ROWS];
+        let mut sm_above = [LaneVector::ZERO; SEPARATOR_ROWS];
         for k in 0..SEPARATOR_ROWS {
-            (su_above[k], sv_above[k]) = (from_above(su[k]), from_above(sv[k]));
+            sm[k] = bytemuck::cast(combined(o, inertia, (v(self.su[k]), v(self.sv[k]))));
+            sm_above[k] = from_above(sm[k]);
         }
         for e in 0..3 {
             let (mut first, mut last) = (v(self.load[e]), v(self.load[rows - 3 + e]));
             for k in 0..SEPARATOR_ROWS {
-                let (p, q) = self.first[e][k];
-                first = o.mul_add(v(p), v(su_above[k]), first);
-                first = o.mul_add(v(q), v(sv_above[k]), first);
-                let (p, q) = self.last[e][k];
-                last = o.mul_add(v(p), v(su[k]), last);
-                last = o.mul_add(v(q), v(sv[k]), last);
+                first = o.mul_add(v(self.first[e][k]), v(sm_above[k]), first);
+                last = o.mul_add(v(self.last[e][k]), v(sm[k]), last);
             }
             self.load[e] = bytemuck::cast(first);
             self.load[rows - 3 + e] = bytemuck::cast(last);
@@ -557,17 +628,32 @@ impl PartitionedRail {
             bytemuck::cast_slice_mut(&mut self.v),
         );
         let rate = o.splat(self.rate);
+        let identity = (o.splat(self.identity.0), o.splat(self.identity.1));
         // (Checked once here, not at each row's read.)
         assert!(u.len() == x.len() && vel.len() == x.len());
         if self.advanced {
-            let inputs = TwoVectorUpdate::<O, true> { o, rate, u, v: vel };
+            let inputs = TwoVectorUpdate::<O, true> {
+                o,
+                rate,
+                inertia,
+                identity,
+                u,
+                v: vel,
+            };
             self.band.product_and_solve(o, x, load, inputs);
         } else {
-            let inputs = TwoVectorUpdate::<O, false> { o, rate, u, v: vel };
+            let inputs = TwoVectorUpdate::<O, false> {
+                o,
+                rate,
+                inertia,
+                identity,
+                u,
+                v: vel,
+            };
             self.band.product_and_solve(o, x, load, inputs);
         }
-        // The contact forces' rows back to the constant loads.
-        for &(slot, _) in &self.forces {
+        // The contact forces' and dampers' rows back to the constant loads.
+        for &(slot, _) in self.forces.iter().chain(&self.dampers) {
             if slot < rows * LANES {
                 let r = slot / LANES;
                 self.load[r] = own[r];
@@ -576,36 +662,33 @@ impl PartitionedRail {
         // The separators' neighbours' state and partial solution `y` (zero at the
         // separators), in the rail's order, at the separator's lane.
         let (u, vel) = (&self.u, &self.v);
-        let mut nu = [o.zero(); NEIGHBOURS];
-        let mut nv = [o.zero(); NEIGHBOURS];
+        let mut nm = [o.zero(); NEIGHBOURS];
         let mut ny = [o.zero(); NEIGHBOURS];
         for t in 0..3 {
             let r = rows - 3 + t;
-            (nu[t], nv[t], ny[t]) = (v(u[r]), v(vel[r]), v(self.x[r]));
+            nm[t] = combined(o, inertia, (v(u[r]), v(vel[r])));
+            ny[t] = v(self.x[r]);
             let r = t;
-            (nu[7 + t], nv[7 + t], ny[7 + t]) = (
-                v(from_below(u[r])),
-                v(from_below(vel[r])),
-                v(from_below(self.x[r])),
-            );
+            let below = combined(o, inertia, (v(u[r]), v(vel[r])));
+            nm[7 + t] = v(from_below(bytemuck::cast(below)));
+            ny[7 + t] = v(from_below(self.x[r]));
         }
         for k in 0..SEPARATOR_ROWS {
-            (nu[3 + k], nv[3 + k]) = (v(su[k]), v(sv[k]));
+            nm[3 + k] = v(sm[k]);
         }
-        // The separators' right-hand side, less the partitions' part: three sums side by
-        // side, not one chain.
+        // The separators' right-hand side, less the partitions' part: two sums side by side,
+        // not one chain.
         let mut rhs = [LaneVector::ZERO; SEPARATOR_ROWS];
         for (k, rhs) in rhs.iter_mut().enumerate() {
-            let (mut fp, mut fq, mut fk) = (v(s_load[k]), o.zero(), o.zero());
+            let (mut fm, mut fk) = (v(s_load[k]), o.zero());
             for t in 0..NEIGHBOURS {
-                let (p, q, khat) = self.band_at_separators[k][t];
-                fp = o.mul_add(v(p), nu[t], fp);
-                fq = o.mul_add(v(q), nv[t], fq);
+                let (mass, khat) = self.band_at_separators[k][t];
+                fm = o.mul_add(v(mass), nm[t], fm);
                 if !(3..7).contains(&t) {
                     fk = o.mul_add(v(khat), ny[t], fk);
                 }
             }
-            *rhs = bytemuck::cast(o.sub(o.add(fp, fq), fk));
+            *rhs = bytemuck::cast(o.sub(fm, fk));
         }
         let rhs: &[f64] = bytemuck::cast_slice(&rhs);
         let mut sx = [o.zero(); SEPARATOR_ROWS];
@@ -624,8 +707,16 @@ impl PartitionedRail {
         let x: &mut [O::V] = bytemuck::cast_slice_mut(x);
         subtract_spike(o, x, &self.left, sx_above, self.left_rows.clone());
         subtract_spike(o, x, &self.right, sx, self.right_rows.clone());
-        for (tail, &sx) in tail.iter_mut().zip(&sx) {
-            *tail = bytemuck::cast(sx);
+        // x += w, the part of the solution that needs no solve, on the rows the pass left
+        // out (the separators read them without it above).
+        let (u, vel): (&[O::V], &[O::V]) =
+            (bytemuck::cast_slice(&self.u), bytemuck::cast_slice(&self.v));
+        for r in (0..3).chain(rows - 3..rows) {
+            x[r] = o.add(x[r], combined(o, identity, (u[r], vel[r])));
+        }
+        for (k, (tail, &sx)) in tail.iter_mut().zip(&sx).enumerate() {
+            let w = combined(o, identity, (v(self.su[k]), v(self.sv[k])));
+            *tail = bytemuck::cast(o.add(sx, w));
         }
     }
 
@@ -706,10 +797,15 @@ mod tests {
     #[test]
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
         let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
-        let (first, ours, rounding) = agreement(&Case::reference(), settings);
-        assert!(first < 1e-15, "one step: {first:e}");
-        // Measured: 3.0e-12 (1.5e-12 with the three-vector Newmark of session 20), and 3.4e-12
-        // from the other end; 1.5e-1 when the pushes' loads are not handed over.
+        let case = Case::reference();
+        let (first, ours, rounding) = agreement(&case, settings);
+        assert!(
+            first < one_step_bound(&case, settings),
+            "one step: {first:e}"
+        );
+        // Measured: 1.7e-12 (3.0e-12 with two matrices, session 22; 1.5e-12 with the
+        // three-vector Newmark of session 20), and 3.4e-12 from the other end; 1.5e-1 when
+        // the pushes' loads are not handed over.
         assert!(
             ours <= rounding,
             "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
@@ -738,7 +834,8 @@ mod tests {
             fours.push((n - 3 * (LANES - 1)) % LANES);
             let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
             let (first, ours, rounding) = agreement(&case, settings);
-            assert!(first < 1e-15, "{spans} spans, one step: {first:e}");
+            let bound = one_step_bound(&case, settings);
+            assert!(first < bound, "{spans} spans, one step: {first:e}");
             assert!(
                 ours <= rounding,
                 "{spans} spans, 400 steps: {ours:e}, against {rounding:e} from the other end"
@@ -752,7 +849,7 @@ mod tests {
     /// `P` and `Q`, where average acceleration's `a₃ = 1` would hide a wrong weight. The
     /// bound is the spread of rounding's order (10 × that of the rail numbered from its other
     /// end): the two-vector form is other arithmetic than the sequential three-vector one, not
-    /// only another order of elimination. Measured: 1.6e-12 against 1.2e-12; with the weight
+    /// only another order of elimination. Measured: 1.9e-12 (1.6e-12 with two matrices) against 1.2e-12; with the weight
     /// of average acceleration (`a₃ = 1`) instead, 5.1e-2. Schemes with `γ ≠ 2β` are not
     /// partitioned.
     #[test]
@@ -760,7 +857,10 @@ mod tests {
         let case = Case::reference();
         let settings = NewmarkSettings::new(5e-4, 0.6, 0.3).unwrap();
         let (first, ours, rounding) = agreement(&case, settings);
-        assert!(first < 1e-15, "one step: {first:e}");
+        assert!(
+            first < one_step_bound(&case, settings),
+            "one step: {first:e}"
+        );
         assert!(
             ours <= 10.0 * rounding,
             "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
@@ -770,6 +870,47 @@ mod tests {
         let other = NewmarkSettings::new(5e-4, 0.6, 0.31).unwrap();
         let parts = PartitionedRail::at_rest(&rail.structure, other, &vec![0.0; n]).unwrap();
         assert!(parts.is_none());
+    }
+
+    /// With dampers on the supports (`D` of the module docs, added to the loads of their
+    /// rows), on rows of the partitions and of the separators. Measured: one step 9.8e-16,
+    /// 400 steps 2.1e-12 against 2.3e-12 from the other end; without the dampers' loads on the
+    /// partitions' rows, 6.0e-3 at the first step, without those on the separators' 1.9e-3.
+    #[test]
+    fn partitioned_steps_agree_with_dampers_on_the_supports() {
+        let mut tree = crate::case::CaseTree::reference();
+        tree.set_assignment("supports.damping=35").unwrap();
+        let case = tree.build().unwrap();
+        let rail = RailModel::vertical_from_case(&case).unwrap();
+        let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+        let n = rail.structure.mass.size();
+        let parts = PartitionedRail::at_rest(&rail.structure, settings, &vec![0.0; n])
+            .unwrap()
+            .unwrap();
+        let at_separators = |(slot, _): &&(usize, f64)| slot >= &(parts.rows * LANES);
+        assert_eq!(parts.dampers.len(), rail.mesh.support_nodes.len());
+        assert!(parts.dampers.iter().any(|d| at_separators(&d)));
+        assert!(!parts.dampers.iter().all(|d| at_separators(&d)));
+        let (first, ours, rounding) = agreement(&case, settings);
+        assert!(
+            first < one_step_bound(&case, settings),
+            "one step: {first:e}"
+        );
+        assert!(
+            ours <= rounding,
+            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
+        );
+    }
+
+    /// One step's largest difference from the sequential solve allowed: the two-matrix form's
+    /// bound (1e-15 of the largest displacement; it measured 6.5e-16–7.6e-16 on these rails)
+    /// times `1 + |ω_u|`, since the solve's part of the solution is `u − w` (module docs), up
+    /// to `1 + |ω_u|` times `u` (1.43 on the reference case), and `w` adds its own rounding.
+    /// Measured with the one-matrix form: 6.5e-16–1.08e-15.
+    fn one_step_bound(case: &Case, settings: NewmarkSettings) -> f64 {
+        let c = settings.coefficients();
+        let beta = case.damping.beta;
+        1e-15 * (1.0 + ((c[1] * beta - c[3]) / (1.0 + c[1] * beta)).abs())
     }
 
     /// One step's and 400 steps' largest difference from the sequential solve, and the
@@ -804,6 +945,7 @@ mod tests {
             damping: flip(&s.damping),
             stiffness: flip(&s.stiffness),
             gravity_load: s.gravity_load.iter().rev().copied().collect(),
+            damping_parts: None,
         };
         let from_the_other_end = |count| {
             // The moving force, numbered from the other end too.
