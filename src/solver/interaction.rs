@@ -1023,8 +1023,9 @@ mod tests {
     }
 
     /// A run (its rail partitioned) sees the same rail as the sequential run: its contact
-    /// force agrees to rounding at the lowest and highest speeds (measured 1.0e-11 and 1.1e-11 of the largest
-    /// force; the rail's step itself is checked against the sequential solve in
+    /// force agrees to rounding at the lowest and highest speeds (measured 8.2e-12 and 1.3e-11
+    /// of the largest force, 1.0e-11 and 1.1e-11 before session 25's one-matrix form; 5.8e-12
+    /// at 120 km/h; the rail's step itself is checked against the sequential solve in
     /// `solver::partitioned`). Wiring it wrongly (a separator's rows left out, the lanes'
     /// numbering) moves the force by percents.
     #[test]

@@ -797,19 +797,10 @@ mod tests {
     #[test]
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
         let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
-        let case = Case::reference();
-        let (first, ours, rounding) = agreement(&case, settings);
-        assert!(
-            first < one_step_bound(&case, settings),
-            "one step: {first:e}"
-        );
         // Measured: 1.7e-12 (3.0e-12 with two matrices, session 22; 1.5e-12 with the
         // three-vector Newmark of session 20), and 3.4e-12 from the other end; 1.5e-1 when
         // the pushes' loads are not handed over.
-        assert!(
-            ours <= rounding,
-            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
-        );
+        assert_agrees(&Case::reference(), settings, 1.0, "the reference rail");
     }
 
     /// The same on rails cut otherwise (the reference rail's 602 rows give 5 separators of 4
@@ -833,13 +824,7 @@ mod tests {
             let n = 2 * (spans * 9 + 1);
             fours.push((n - 3 * (LANES - 1)) % LANES);
             let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
-            let (first, ours, rounding) = agreement(&case, settings);
-            let bound = one_step_bound(&case, settings);
-            assert!(first < bound, "{spans} spans, one step: {first:e}");
-            assert!(
-                ours <= rounding,
-                "{spans} spans, 400 steps: {ours:e}, against {rounding:e} from the other end"
-            );
+            assert_agrees(&case, settings, 1.0, &format!("{spans} spans"));
         }
         assert_eq!(fours, [7, 1, 3]);
     }
@@ -849,22 +834,14 @@ mod tests {
     /// `P` and `Q`, where average acceleration's `a₃ = 1` would hide a wrong weight. The
     /// bound is the spread of rounding's order (10 × that of the rail numbered from its other
     /// end): the two-vector form is other arithmetic than the sequential three-vector one, not
-    /// only another order of elimination. Measured: 1.9e-12 (1.6e-12 with two matrices) against 1.2e-12; with the weight
-    /// of average acceleration (`a₃ = 1`) instead, 5.1e-2. Schemes with `γ ≠ 2β` are not
-    /// partitioned.
+    /// only another order of elimination. Measured: 1.9e-12 (1.6e-12 with two matrices)
+    /// against 1.2e-12; with the weight of average acceleration (`a₃ = 1`) for the step
+    /// before's loads instead, 5.1e-2. Schemes with `γ ≠ 2β` are not partitioned.
     #[test]
     fn partitioned_steps_agree_for_another_scheme_with_gamma_twice_beta() {
         let case = Case::reference();
         let settings = NewmarkSettings::new(5e-4, 0.6, 0.3).unwrap();
-        let (first, ours, rounding) = agreement(&case, settings);
-        assert!(
-            first < one_step_bound(&case, settings),
-            "one step: {first:e}"
-        );
-        assert!(
-            ours <= 10.0 * rounding,
-            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
-        );
+        assert_agrees(&case, settings, 10.0, "γ = 0.6, β = 0.3");
         let rail = RailModel::vertical_from_case(&case).unwrap();
         let n = rail.structure.mass.size();
         let other = NewmarkSettings::new(5e-4, 0.6, 0.31).unwrap();
@@ -891,14 +868,22 @@ mod tests {
         assert_eq!(parts.dampers.len(), rail.mesh.support_nodes.len());
         assert!(parts.dampers.iter().any(|d| at_separators(&d)));
         assert!(!parts.dampers.iter().all(|d| at_separators(&d)));
-        let (first, ours, rounding) = agreement(&case, settings);
+        assert_agrees(&case, settings, 1.0, "dampers");
+    }
+
+    /// One step within [`one_step_bound`] of the sequential solve, and 400 steps within
+    /// `spread` times the difference of the rail numbered from its other end ([`agreement`]).
+    fn assert_agrees(case: &Case, settings: NewmarkSettings, spread: f64, what: &str) {
+        let (first, ours, rounding) = agreement(case, settings);
+        let bound = one_step_bound(case, settings);
         assert!(
-            first < one_step_bound(&case, settings),
-            "one step: {first:e}"
+            first < bound,
+            "{what}, one step: {first:e} (bound {bound:e})"
         );
         assert!(
-            ours <= rounding,
-            "400 steps: {ours:e}, against {rounding:e} for the rail numbered from its other end"
+            ours <= spread * rounding,
+            "{what}, 400 steps: {ours:e}, against {rounding:e} for the rail numbered from its \
+             other end"
         );
     }
 
