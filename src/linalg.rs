@@ -984,7 +984,9 @@ impl LaneBand {
     /// `x ← (L D Lᵀ)⁻¹ (A p + B q + load)` in every lane, with the arithmetic `o`, where row `j`
     /// of `p` and `q` is `inputs(j, x[j])`, called once per row in increasing `j` and before `x[j]`
     /// is overwritten (so `inputs` may read the old `x`: the Newmark update reads the new
-    /// displacement there). Allocates nothing.
+    /// displacement there); without a second matrix (`ProductInputs::SECOND`), `A p + load`;
+    /// rows `3 ≤ i < n − 3` of the solution are stored as `inputs.solved(i, x_i)`. Allocates
+    /// nothing.
     ///
     /// One pass does the product and the forward substitution: `p` and `q` live in a ring of
     /// 8 rows (`i − 3 ..= i + 3` are needed by row `i`), so they never go to memory.
@@ -1464,7 +1466,7 @@ fn interior_row<O: LaneOps, I: ProductInputs<O::V>>(
 /// and every vector operation in it would become a call).
 pub(crate) trait ProductInputs<V> {
     /// Whether the product has its second matrix: without it the kernel computes `A p + load`,
-    /// ignores `q` and reads none of `B`'s stored values (one multiply-add per term instead of
+    /// ignores `q` and uses none of `B`'s stored values (one multiply-add per term instead of
     /// two; the partitioned rail's one-matrix step, [`crate::solver::partitioned`]).
     const SECOND: bool = true;
     /// `(p[j], q[j])`.

@@ -77,7 +77,8 @@ type Separators = [LaneVector; SEPARATOR_ROWS];
 /// [`NewmarkSystem::advance`] do, with its solve spread over the lanes (module docs).
 #[derive(Debug, Clone)]
 pub struct PartitionedRail {
-    /// The partitions' `(P, Q)` and factors of `K̂`, and their state by rows.
+    /// The partitions' `M` (its pair's second matrix zero, never used) and factors of `K̂`, and
+    /// their state by rows.
     band: LaneBand,
     u: Vec<LaneVector>,
     v: Vec<LaneVector>,
