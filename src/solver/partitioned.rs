@@ -55,7 +55,8 @@ use crate::assembly::Structure;
 #[cfg(target_arch = "x86_64")]
 use crate::linalg::{Avx, Avx512};
 use crate::linalg::{
-    BandMatrix, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, LANES,
+    BandMatrix, BandPairOperator, LaneBand, LaneOps, LaneVector, Portable, ProductInputs, Scalar,
+    LANES,
 };
 
 /// Most rows of a separator.
@@ -595,7 +596,7 @@ impl PartitionedRail {
                     None => {
                         let (u, v) = if self.advanced {
                             let u1 = x[slot];
-                            (u1, self.rate * (u1 - u[slot]) - vel[slot])
+                            (u1, corrected(Scalar, self.rate, (u[slot], vel[slot]), u1))
                         } else {
                             (u[slot], vel[slot])
                         };
