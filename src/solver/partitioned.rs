@@ -36,7 +36,7 @@
 //! row has one product with `M` (7 multiply-adds) instead of `P` and `Q` (14); `D e` is added
 //! to the loads of the few rows with a damper, and `w` to each row as the backward pass
 //! solves it (in the shadow of its chain; the partitions' first and last 3 rows after the
-//! separators have read them). The time loop of the reference run took 0.87–0.90 × the
+//! separators have read them). The time loop of the reference run took 0.85–0.87 × the
 //! two-matrix form's (see the README's Performance). The algebra is exact; in floating point
 //! `K̂` is not exactly `c_M M + d K + a₁D`, so the results move at rounding's level (the tests
 //! below: one step within 1.1e-15 of the largest displacement of the sequential solve, 400
