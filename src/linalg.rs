@@ -1927,16 +1927,23 @@ mod tests {
     }
 
     /// Inputs given row by row, checking that the kernel asks for them in order and while `x`
-    /// still holds its old values.
-    struct Given<'a, V> {
-        p: &'a [V],
-        q: &'a [V],
-        old: &'a [V],
+    /// still holds its old values; without the second matrix (`SECOND` false), `added[i]`
+    /// added to each solved row `3 ≤ i < n − 3` ([`ProductInputs::solved`]).
+    struct Given<'a, O: LaneOps, const SECOND: bool> {
+        o: O,
+        p: &'a [O::V],
+        q: &'a [O::V],
+        old: &'a [O::V],
+        added: &'a [O::V],
         next: usize,
     }
 
-    impl<V: bytemuck::Pod> ProductInputs<V> for Given<'_, V> {
-        fn row(&mut self, j: usize, x: V) -> (V, V) {
+    impl<O: LaneOps, const SECOND: bool> ProductInputs<O::V> for Given<'_, O, SECOND>
+    where
+        O::V: bytemuck::Pod,
+    {
+        const SECOND: bool = SECOND;
+        fn row(&mut self, j: usize, x: O::V) -> (O::V, O::V) {
             assert_eq!(j, self.next, "rows in order");
             assert_eq!(
                 bytemuck::bytes_of(&x),
@@ -1946,25 +1953,51 @@ mod tests {
             self.next += 1;
             (self.p[j], self.q[j])
         }
+        fn solved(&mut self, i: usize, s: O::V) -> O::V {
+            let n = self.old.len();
+            assert!((3..n - 3).contains(&i), "solved({i}) of {n} rows");
+            if SECOND {
+                s
+            } else {
+                self.o.add(s, self.added[i])
+            }
+        }
     }
 
-    /// [`LaneBand::product_and_solve`] with the arithmetic `o`, lane vectors in and out.
+    /// [`LaneBand::product_and_solve`] with the arithmetic `o`, lane vectors in and out; with
+    /// the second matrix or without it (`Given`).
     fn lane_kernel<O: LaneOps>(
         o: O,
         band: &LaneBand,
-        (p, q, load, old): (&[LaneVector], &[LaneVector], &[LaneVector], &[LaneVector]),
+        second: bool,
+        inputs: [&[LaneVector]; 5],
     ) -> Vec<LaneVector> {
         let cast =
             |v: &[LaneVector]| -> Vec<O::V> { v.iter().map(|&x| bytemuck::cast(x)).collect() };
-        let (p, q, load, old) = (cast(p), cast(q), cast(load), cast(old));
+        let [p, q, load, old, added] = inputs.map(cast);
         let mut x = old.clone();
-        let inputs = Given {
-            p: &p,
-            q: &q,
-            old: &old,
-            next: 0,
-        };
-        band.product_and_solve(o, &mut x, &load, inputs);
+        let (p, q, old, added) = (&p, &q, &old, &added);
+        if second {
+            let inputs = Given::<O, true> {
+                o,
+                p,
+                q,
+                old,
+                added,
+                next: 0,
+            };
+            band.product_and_solve(o, &mut x, &load, inputs);
+        } else {
+            let inputs = Given::<O, false> {
+                o,
+                p,
+                q,
+                old,
+                added,
+                next: 0,
+            };
+            band.product_and_solve(o, &mut x, &load, inputs);
+        }
         x.iter().map(|&v| bytemuck::cast(v)).collect()
     }
 
@@ -1973,10 +2006,13 @@ mod tests {
         /// ([`BandPairOperator::mul_into`]), the load added, then the solve
         /// ([`BandLdlt::solve_in_place`]), all separate code. At sizes from the smallest on,
         /// so that the first pass ends at every place of its unrolled loop; with a matrix per
-        /// lane and with one stored for all; in every arithmetic this processor has.
+        /// lane and with one stored for all; in every arithmetic this processor has. Without
+        /// the second matrix (the partitioned rail's form), the product is `A p + load`
+        /// (`B q`'s terms are then exact zeros in the reference: `q` is zero there), and the
+        /// solved rows `3 ≤ i < n − 3` get `added[i]`.
         #[test]
         fn lane_kernel_gives_each_lane_the_bits_of_its_run_alone(
-            n in 7usize..60, shared in proptest::bool::ANY,
+            n in 7usize..60, shared in proptest::bool::ANY, second in proptest::bool::ANY,
             values in proptest::collection::vec(-10.0f64..10.0, 80),
         ) {
             let lane_values = |l: usize| {
@@ -1994,7 +2030,8 @@ mod tests {
                     let load: Vec<f64> =
                         (0..n).map(|i| (i as f64 * 0.11 + l as f64).sin() - 0.5).collect();
                     let factor = random_spd_band(n, 3, &v[5..]).factorize().unwrap();
-                    (BandPairOperator::new(&a, &c), factor, p, q, load)
+                    let a_only = BandPairOperator::new(&a, &BandMatrix::zeros(n, 3));
+                    (BandPairOperator::new(&a, &c), factor, p, q, load, a_only)
                 })
                 .collect();
             let band = LaneBand::new(std::array::from_fn(|l| (&systems[l].0, &systems[l].1)))
@@ -2007,26 +2044,37 @@ mod tests {
             let q = interleave(&|l, i| systems[l].3[i]);
             let load = interleave(&|l, i| systems[l].4[i]);
             let old = interleave(&|l, i| 7.0 + (l * n + i) as f64);
+            let added_value = |l: usize, i: usize| 0.3 * (l as f64) - 0.01 * i as f64;
+            let added = interleave(&added_value);
             let expect: Vec<Vec<f64>> = systems
                 .iter()
-                .map(|(operator, factor, p, q, load)| {
+                .enumerate()
+                .map(|(l, (operator, factor, p, q, load, a_only))| {
                     let mut x = vec![0.0; n];
+                    let zero = vec![0.0; n];
+                    let (operator, q) = if second { (operator, q) } else { (a_only, &zero) };
                     operator.mul_into(p, q, &mut x);
                     for (x, f) in x.iter_mut().zip(load) {
                         *x += f;
                     }
                     factor.solve_in_place(&mut x);
+                    if !second {
+                        for (i, x) in x.iter_mut().enumerate().take(n - 3).skip(3) {
+                            *x += added_value(l, i);
+                        }
+                    }
                     x
                 })
                 .collect();
-            let mut results = vec![("portable", lane_kernel(Portable, &band, (&p, &q, &load, &old)))];
+            let inputs = [&p[..], &q, &load, &old, &added];
+            let mut results = vec![("portable", lane_kernel(Portable, &band, second, inputs))];
             #[cfg(target_arch = "x86_64")]
             {
                 if let Some(o) = Avx::detect() {
-                    results.push(("avx", lane_kernel(o, &band, (&p, &q, &load, &old))));
+                    results.push(("avx", lane_kernel(o, &band, second, inputs)));
                 }
                 if let Some(o) = Avx512::detect() {
-                    results.push(("avx512", lane_kernel(o, &band, (&p, &q, &load, &old))));
+                    results.push(("avx512", lane_kernel(o, &band, second, inputs)));
                 }
             }
             for (name, x) in results {

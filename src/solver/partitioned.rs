@@ -513,11 +513,17 @@ impl PartitionedRail {
     /// two-vector form needs them at the next step (module docs); a displacement changed
     /// without its loads would be taken for a free motion.
     pub fn advance_in_place(&mut self, loads: impl IntoIterator<Item = (usize, f64)>) {
+        self.hand_over(loads);
+        self.dispatch::<true>();
+    }
+
+    /// Keeps the loads of [`Self::advance_in_place`] for the next step, in the lanes'
+    /// numbering and weighted by `a₃`.
+    fn hand_over(&mut self, loads: impl IntoIterator<Item = (usize, f64)>) {
         let weight = self.previous_weight;
         self.forces.clear();
         self.forces
             .extend(loads.into_iter().map(|(i, f)| (self.slots[i], weight * f)));
-        self.dispatch::<true>();
     }
 
     /// [`Self::advance_with`] (`ADVANCE`) or [`Self::predict_and_solve_with`] with the widest
@@ -871,6 +877,88 @@ mod tests {
         assert!(parts.dampers.iter().any(|d| at_separators(&d)));
         assert!(!parts.dampers.iter().all(|d| at_separators(&d)));
         assert_agrees(&case, settings, 1.0, "dampers");
+    }
+
+    /// The three lane arithmetics give the same bits, step after step: the tests above run
+    /// the widest this processor has (AVX-512 here), and a processor with AVX2 only (or
+    /// none) runs the others, whose first pass is another loop (`first_pass_by_rows`: the
+    /// product row by row, not in the ring). The operations and their order are the same,
+    /// so are the bits. On the reference rail and on one with dampers on its supports (the
+    /// dampers' loads); 60 steps, each pushed as in [`steps`].
+    #[test]
+    fn partitioned_steps_give_the_same_bits_in_every_lane_arithmetic() {
+        let mut tree = crate::case::CaseTree::reference();
+        tree.set_assignment("supports.damping=35").unwrap();
+        for case in [Case::reference(), tree.build().unwrap()] {
+            let rail = RailModel::vertical_from_case(&case).unwrap();
+            let s = &rail.structure;
+            let n = s.mass.size();
+            let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
+            let u0: Vec<f64> = (0..n).map(|i| 1e-3 * (0.1 * i as f64).sin()).collect();
+            let parts = PartitionedRail::at_rest(s, settings, &u0).unwrap().unwrap();
+            let effective = settings.effective_matrix(s);
+            let column = |k: usize| {
+                let r = (k * 3) % n;
+                let rows = r.saturating_sub(3)..(r + 4).min(n);
+                (
+                    r,
+                    rows.map(|i| (i, effective.get(i, r) * PUSH))
+                        .collect::<Vec<_>>(),
+                )
+            };
+            let columns: Vec<_> = (0..60).map(column).collect();
+            let portable = bits_of_steps(Portable, parts.clone(), &columns);
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx,fma")]
+                fn avx(o: Avx, p: PartitionedRail, c: &[Pushed]) -> Vec<u64> {
+                    bits_of_steps(o, p, c)
+                }
+                #[target_feature(enable = "avx512f,fma")]
+                fn avx512(o: Avx512, p: PartitionedRail, c: &[Pushed]) -> Vec<u64> {
+                    bits_of_steps(o, p, c)
+                }
+                let same = |bits: Vec<u64>, what: &str| {
+                    let first = bits.iter().zip(&portable).position(|(a, b)| a != b);
+                    assert_eq!(first, None, "{what}: first value differing from portable's");
+                    assert_eq!(bits.len(), portable.len());
+                };
+                match Avx::detect() {
+                    // SAFETY: the processor has AVX and FMA.
+                    Some(o) => same(unsafe { avx(o, parts.clone(), &columns) }, "AVX"),
+                    None => eprintln!("AVX + FMA not compared: this processor does not have it"),
+                }
+                match Avx512::detect() {
+                    // SAFETY: the processor has AVX-512F (and so FMA).
+                    Some(o) => same(unsafe { avx512(o, parts.clone(), &columns) }, "AVX-512"),
+                    None => eprintln!("AVX-512 not compared: this processor does not have it"),
+                }
+            }
+            // The bits are those of a rail that moved: the pushes and the start are in them.
+            assert!(portable.iter().any(|&b| f64::from_bits(b).abs() > 1e-5));
+        }
+    }
+
+    /// The row pushed at a step and the loads that push carries.
+    type Pushed = (usize, Vec<(usize, f64)>);
+
+    /// The bits of the solution after each step of `parts` with the arithmetic `o`, then of
+    /// its displacement and velocity.
+    #[inline(always)]
+    fn bits_of_steps<O: LaneOps>(o: O, mut parts: PartitionedRail, pushes: &[Pushed]) -> Vec<u64> {
+        let mut bits = Vec::new();
+        for (r, loads) in pushes {
+            parts.step_with::<O, false>(o);
+            let (solution, slots) = parts.solution();
+            solution[slots[*r]] += PUSH;
+            bits.extend(solution.iter().map(|x| x.to_bits()));
+            parts.hand_over(loads.iter().copied());
+            parts.step_with::<O, true>(o);
+        }
+        for values in [&parts.u, &parts.v] {
+            bits.extend(bytemuck::cast_slice::<_, u64>(values));
+        }
+        bits
     }
 
     /// One step within [`one_step_bound`] of the sequential solve, and 400 steps within
