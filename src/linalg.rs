@@ -1702,6 +1702,18 @@ impl Avx512 {
     }
 }
 
+/// For the tests that compare the lane arithmetics: a kernel the processor lacks is not
+/// compared, which is said on stderr, and is an error where the environment requires the
+/// kernel (`variable`, e.g. `ROCS_REQUIRE_AVX512=1` on a runner that has it).
+#[cfg(test)]
+pub(crate) fn kernel_not_compared(kernel: &str, variable: &str) {
+    eprintln!("{kernel} kernel not compared: this processor does not have it");
+    assert!(
+        std::env::var_os(variable).is_none(),
+        "{variable} is set but the processor has no {kernel}"
+    );
+}
+
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;

@@ -542,6 +542,8 @@ mod tests {
     use super::*;
     use crate::assembly::RailModel;
     use crate::case::Case;
+    #[cfg(target_arch = "x86_64")]
+    use crate::linalg::kernel_not_compared;
 
     /// The single run's step (the product, its inputs, the solve, the corrector) gives the same
     /// bits whether its loops run compiled for the processor's fused multiply-add (what
@@ -664,22 +666,13 @@ mod tests {
         let portable = steps(Portable, start.clone(), &load);
         #[cfg(target_arch = "x86_64")]
         {
-            // A kernel the processor lacks is not compared: said on stderr, and an error where
-            // the environment requires it (ROCS_REQUIRE_AVX512=1 on a runner that has it).
-            let skipped = |kernel: &str, variable: &str| {
-                eprintln!("{kernel} kernel not compared: this processor does not have it");
-                assert!(
-                    std::env::var_os(variable).is_none(),
-                    "{variable} is set but the processor has no {kernel}"
-                );
-            };
             match Avx::detect() {
                 Some(avx) => {
                     // SAFETY: the processor has AVX and FMA.
                     let avx = unsafe { avx_steps(avx, start.clone(), &load) };
                     assert_eq!(portable, avx, "AVX");
                 }
-                None => skipped("AVX + FMA", "ROCS_REQUIRE_AVX"),
+                None => kernel_not_compared("AVX + FMA", "ROCS_REQUIRE_AVX"),
             }
             match Avx512::detect() {
                 Some(avx512) => {
@@ -687,7 +680,7 @@ mod tests {
                     let avx512 = unsafe { avx512_steps(avx512, start.clone(), &load) };
                     assert_eq!(portable, avx512, "AVX-512");
                 }
-                None => skipped("AVX-512", "ROCS_REQUIRE_AVX512"),
+                None => kernel_not_compared("AVX-512", "ROCS_REQUIRE_AVX512"),
             }
             #[target_feature(enable = "avx,fma")]
             fn avx_steps(o: Avx, lanes: NewmarkLanes, load: &[LaneVector]) -> Vec<u64> {

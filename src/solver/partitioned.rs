@@ -771,6 +771,8 @@ mod tests {
     use super::*;
     use crate::assembly::RailModel;
     use crate::case::Case;
+    #[cfg(target_arch = "x86_64")]
+    use crate::linalg::kernel_not_compared;
 
     /// Steps of the reference rail from `u0`, pushed by a force that moves along it as the
     /// contact does; the displacements of every step.
@@ -926,12 +928,12 @@ mod tests {
                 match Avx::detect() {
                     // SAFETY: the processor has AVX and FMA.
                     Some(o) => same(unsafe { avx(o, parts.clone(), &columns) }, "AVX"),
-                    None => eprintln!("AVX + FMA not compared: this processor does not have it"),
+                    None => kernel_not_compared("AVX + FMA", "ROCS_REQUIRE_AVX"),
                 }
                 match Avx512::detect() {
                     // SAFETY: the processor has AVX-512F (and so FMA).
                     Some(o) => same(unsafe { avx512(o, parts.clone(), &columns) }, "AVX-512"),
-                    None => eprintln!("AVX-512 not compared: this processor does not have it"),
+                    None => kernel_not_compared("AVX-512", "ROCS_REQUIRE_AVX512"),
                 }
             }
             // The bits are those of a rail that moved: the pushes and the start are in them.
