@@ -1037,11 +1037,10 @@ impl LaneBand {
         m: impl RowValues<O>,
         x: &mut [O::V],
         load: &[O::V],
-        inputs: impl ProductInputs<O::V>,
+        mut inputs: impl ProductInputs<O::V>,
     ) {
         assert!(x.len() == n && load.len() == n && n > 6);
         m.assert_rows(n);
-        let mut inputs = inputs;
         if O::RING_IN_REGISTERS {
             Self::first_pass_in_ring(n, o, m, x, load, &mut inputs);
         } else {
@@ -1702,18 +1701,6 @@ impl Avx512 {
     }
 }
 
-/// For the tests that compare the lane arithmetics: a kernel the processor lacks is not
-/// compared, which is said on stderr, and is an error where the environment requires the
-/// kernel (`variable`, e.g. `ROCS_REQUIRE_AVX512=1` on a runner that has it).
-#[cfg(test)]
-pub(crate) fn kernel_not_compared(kernel: &str, variable: &str) {
-    eprintln!("{kernel} kernel not compared: this processor does not have it");
-    assert!(
-        std::env::var_os(variable).is_none(),
-        "{variable} is set but the processor has no {kernel}"
-    );
-}
-
 #[cfg(target_arch = "x86_64")]
 impl LaneOps for Avx512 {
     type V = std::arch::x86_64::__m512d;
@@ -1748,6 +1735,18 @@ impl LaneOps for Avx512 {
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
         unsafe { std::arch::x86_64::_mm512_fmadd_pd(a, b, c) }
     }
+}
+
+/// For the tests that compare the lane arithmetics: a kernel the processor lacks is not
+/// compared, which is said on stderr, and is an error where the environment requires the
+/// kernel (`variable`, e.g. `ROCS_REQUIRE_AVX512=1` on a runner that has it).
+#[cfg(all(test, target_arch = "x86_64"))]
+pub(crate) fn kernel_not_compared(kernel: &str, variable: &str) {
+    eprintln!("{kernel} kernel not compared: this processor does not have it");
+    assert!(
+        std::env::var_os(variable).is_none(),
+        "{variable} is set but the processor has no {kernel}"
+    );
 }
 
 /// Solves the generalised symmetric eigenproblem `K φ = ω² M φ` densely (faer), returning the

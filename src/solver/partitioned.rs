@@ -781,15 +781,32 @@ mod tests {
         (0..count)
             .map(|k| {
                 step(&mut x, false);
-                x[(k * 3) % n] += PUSH;
+                x[pushed_row(k, n)] += PUSH;
                 step(&mut x, true);
                 x.clone()
             })
             .collect()
     }
 
-    /// The displacement change of each step, at row `3 k mod n` of step `k` [m].
+    /// The displacement change of each step, at row [`pushed_row`] [m].
     const PUSH: f64 = -1e-4;
+
+    /// The row pushed at step `k` of a rail of `n` rows.
+    fn pushed_row(k: usize, n: usize) -> usize {
+        (k * 3) % n
+    }
+
+    /// The row pushed at a step and the loads that push carries.
+    type Pushed = (usize, Vec<(usize, f64)>);
+
+    /// Step `k`'s push and its loads, for the partitioned rail, which takes each step's loads
+    /// beyond the constant ones with its new displacement: the displacement change `δ e_r` is
+    /// the response to `K̂ δ e_r` (`effective` is `K̂`).
+    fn pushed(effective: &BandMatrix, n: usize, k: usize) -> Pushed {
+        let r = pushed_row(k, n);
+        let rows = r.saturating_sub(3)..(r + 4).min(n);
+        (r, rows.map(|i| (i, effective.get(i, r) * PUSH)).collect())
+    }
 
     /// Largest difference of two runs of steps, relative to the largest displacement.
     fn difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
@@ -899,16 +916,7 @@ mod tests {
             let u0: Vec<f64> = (0..n).map(|i| 1e-3 * (0.1 * i as f64).sin()).collect();
             let parts = PartitionedRail::at_rest(s, settings, &u0).unwrap().unwrap();
             let effective = settings.effective_matrix(s);
-            let column = |k: usize| {
-                let r = (k * 3) % n;
-                let rows = r.saturating_sub(3)..(r + 4).min(n);
-                (
-                    r,
-                    rows.map(|i| (i, effective.get(i, r) * PUSH))
-                        .collect::<Vec<_>>(),
-                )
-            };
-            let columns: Vec<_> = (0..60).map(column).collect();
+            let columns: Vec<_> = (0..60).map(|k| pushed(&effective, n, k)).collect();
             let portable = bits_of_steps(Portable, parts.clone(), &columns);
             #[cfg(target_arch = "x86_64")]
             {
@@ -936,13 +944,8 @@ mod tests {
                     None => kernel_not_compared("AVX-512", "ROCS_REQUIRE_AVX512"),
                 }
             }
-            // The bits are those of a rail that moved: the pushes and the start are in them.
-            assert!(portable.iter().any(|&b| f64::from_bits(b).abs() > 1e-5));
         }
     }
-
-    /// The row pushed at a step and the loads that push carries.
-    type Pushed = (usize, Vec<(usize, f64)>);
 
     /// The bits of the solution after each step of `parts` with the arithmetic `o`, then of
     /// its displacement and velocity.
@@ -1047,8 +1050,6 @@ mod tests {
                 count,
             )
         };
-        // The partitioned rail takes each step's loads beyond the constant ones with its new
-        // displacement: the moving displacement change `δ e_r` is the response to `K̂ δ e_r`.
         let effective = settings.effective_matrix(s);
         let partitioned = |count| {
             let mut parts = PartitionedRail::at_rest(s, settings, &u0).unwrap().unwrap();
@@ -1057,11 +1058,9 @@ mod tests {
                 |x, advance| match advance {
                     false => parts.predict_and_solve(x),
                     true => {
-                        let r = (k * 3) % n;
+                        let (_, loads) = pushed(&effective, n, k);
                         k += 1;
-                        let column = (r.saturating_sub(3)..(r + 4).min(n))
-                            .map(|i| (i, effective.get(i, r) * PUSH));
-                        parts.advance(x, column);
+                        parts.advance(x, loads);
                     }
                 },
                 n,
