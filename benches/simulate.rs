@@ -156,6 +156,35 @@ fn time_loop_120_kmh(bencher: divan::Bencher) {
     });
 }
 
+/// Not rocs: a fixed loop of 24 independent multiply-add chains (2²⁰ rounds, 25.2 M
+/// multiply-adds, vectorised by the compiler into 12 registers: no memory traffic), the
+/// host's vector throughput in the same minutes as the runs. Why: this machine is a virtual one whose speed for vector arithmetic
+/// changes from second to second (README, Performance, session 27); timed in turn with a run,
+/// the two times' ratio says whether a slow run is rocs or the host.
+#[divan::bench]
+fn host_multiply_add_throughput() -> [f64; 24] {
+    let mut acc: [f64; 24] = std::array::from_fn(|i| 1.0 + i as f64 * 1e-3);
+    let (a, b) = divan::black_box((0.999_999_9, 1e-9));
+    for _ in 0..1 << 20 {
+        for x in &mut acc {
+            *x = *x * a + b;
+        }
+    }
+    acc
+}
+
+/// Not rocs: one chain of 2²² dependent multiply-adds, the host's latency (the clock) in the
+/// same minutes, beside [`host_multiply_add_throughput`].
+#[divan::bench]
+fn host_multiply_add_latency() -> f64 {
+    let (a, b) = divan::black_box((0.999_999_9, 1e-9));
+    let mut x = divan::black_box(1.0_f64);
+    for _ in 0..1 << 22 {
+        x = x * a + b;
+    }
+    x
+}
+
 /// The zero-phase filter on one run's record.
 #[divan::bench]
 fn filter_7200_samples(bencher: divan::Bencher) {
@@ -188,6 +217,15 @@ fn featured_case(trailing: bool) -> Case {
 #[divan::bench]
 fn featured_line_run_120_kmh(bencher: divan::Bencher) {
     let case = featured_case(false);
+    bench_run_120_kmh(bencher, &case);
+}
+
+/// The reference run with a damper on every support (`supports.damping = 2000` N s/m, a
+/// value to exercise the path, not a claim about real supports): the partitioned rail adds
+/// `D e` at the dampers' rows each step (solver/partitioned.rs).
+#[divan::bench]
+fn support_dampers_run_120_kmh(bencher: divan::Bencher) {
+    let case = reference_with(&["supports.damping=2000"]);
     bench_run_120_kmh(bencher, &case);
 }
 
