@@ -16,10 +16,19 @@
 //!
 //! Printed: µs per 8-lane step and ns per row, the fastest of 7 rounds, the configurations timed
 //! in turn in each round (the clock of this kind of machine drifts within minutes).
+//!
+//! Then the same question for a run alone (session 27): the partitioned rail
+//! ([`PartitionedRail`]) reads ≈ 1.3 KB per partition row and step (the partitions' `M` band
+//! and factors, the state, `Z_p`), ≈ 94 KB at the default 602 unknowns, twice a Zen 5's 48 KB
+//! level-1 data cache; 8 spans (162 unknowns, ≈ 22 KB) fit in it. Printed per rail length: µs
+//! per step (predictor and advance, no contact) and ns per partition row, fastest of 7
+//! rounds. A cost per row that jumps past the level-1 cache says the step waits on the level-2
+//! cache; a flat or falling one says it is bound by its instructions.
 
 use rocs::case::{Case, Line};
 use rocs::linalg::{LaneVector, LANES};
 use rocs::solver::newmark::{NewmarkLanes, NewmarkSettings, NewmarkSystem};
+use rocs::solver::partitioned::PartitionedRail;
 use std::time::Instant;
 
 /// The reference case with `spans` spans of 8 m; lane `lane` of a distinct group has its rail's
@@ -86,6 +95,42 @@ fn main() {
             if distinct { "distinct" } else { "one rail" },
             best[k] * 1e6,
             best[k] * 1e9 / n as f64
+        );
+    }
+    run_alone(settings);
+}
+
+/// The partitioned rail of a run alone against its working set (module docs).
+fn run_alone(settings: NewmarkSettings) {
+    let spans = [8, 15, 30, 60, 120];
+    let rails: Vec<rocs::assembly::RailModel> = spans.iter().map(|&s| rail(s, 0, false)).collect();
+    let mut parts: Vec<PartitionedRail> = (rails.iter())
+        .map(|r| {
+            let n = r.structure.mass.size();
+            PartitionedRail::at_rest(&r.structure, settings, &vec![1e-3; n])
+                .expect("factors")
+                .expect("long enough to partition")
+        })
+        .collect();
+    let mut best = vec![f64::INFINITY; parts.len()];
+    for _ in 0..7 {
+        for (k, part) in parts.iter_mut().enumerate() {
+            let steps = 2_000_000 / rails[k].structure.mass.size();
+            let start = Instant::now();
+            for _ in 0..steps {
+                part.predict_and_solve_in_place();
+                part.advance_in_place(std::iter::empty());
+            }
+            best[k] = best[k].min(start.elapsed().as_secs_f64() / steps as f64);
+        }
+    }
+    for (k, &s) in spans.iter().enumerate() {
+        let n = rails[k].structure.mass.size();
+        let rows = parts[k].solution().0.len() / LANES - 4;
+        println!(
+            "run alone, {s:4} spans, {n:5} unknowns, {rows:4} rows per partition: {:6.3} µs per step, {:5.2} ns per partition row",
+            best[k] * 1e6,
+            best[k] * 1e9 / rows as f64
         );
     }
 }
