@@ -71,6 +71,17 @@
 //! 2.7e-13 and CMA-ES's 7.5e-13 (same paths). EGO took another path again: 4.134 instead of
 //! 4.351.
 //!
+//! Regenerated again for issue 12 in session 27 (`tools/repin.sh`), when the partitioned
+//! rail's correction `x_p = y_p − Z_p x_s` became `y_p − G_p (K̂_ps x_s)` (`Z_p` has rank 3),
+//! on the rows where `Z_p` is above 1e-17 of its largest entry instead of 1e-20, and `S⁻¹`'s
+//! product two sums per row instead of one (`solver::partitioned`'s module docs; the same
+//! elimination, other rounding). Studies are solved as before: the Sobol indices and the sweep
+//! did not change, to the byte. Against the session-25 pin: the statistics at most 3.0e-12
+//! relative (σ at 120 km/h, 11.06652842682 → 11.06652842685 N, also the nominal design's
+//! objective); the converged default's at most 8.7e-12 (σ at 90 km/h, 6.70085315378 →
+//! 6.70085315372 N); CMA-ES's best 1.0e-12 (same path). NN-GA and EGO took other paths again:
+//! NN-GA ended at 4.586 instead of 4.640, EGO at 4.186 instead of 4.134.
+//!
 //! `summary.json` keeps its `speeds` and `evaluation_window_m`, `indices.json` its `results`'
 //! numbers, `sweep.csv` its numeric columns, `optimum.json` every number (designs, iterations,
 //! cost to a common level). Do not regenerate these files to make a change

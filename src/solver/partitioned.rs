@@ -8,8 +8,13 @@
 //!   couplings of its first and last 3 rows to the separators' inputs enter as loads);
 //! * `x_s = S⁻¹ (f_s − Σ_p K̂_sp y_p)` with the Schur complement `S = K̂_ss − Σ_p K̂_sp Z_p`,
 //!   `Z_p = K̂_pp⁻¹ K̂_ps` (constant, computed once; `S` is inverted once);
-//! * `x_p = y_p − Z_p x_s` (4 multiply-adds per separator, on the rows where `Z_p` is not
-//!   negligible).
+//! * `x_p = y_p − Z_p x_s` on the rows where `Z_p` is not negligible (above 1e-17 of its
+//!   largest entry: 32 of the reference case's 72 rows on each side). `K̂_ps` couples a
+//!   separator to the partition's 3 rows next to it only, so `Z_p = G_p K̂_ps` has rank 3, with
+//!   `G_p` the partition's responses to unit loads on those rows: the correction is
+//!   `y_p − G_p (K̂_ps x_s)`, 3 multiply-adds per row instead of one per separator row (session
+//!   27: with the threshold 1e-20 → 1e-17 and `S⁻¹`'s product in two sums per row, the time
+//!   loop 0.93–0.95 ×; README, Performance).
 //!
 //! The partitions step Newmark's schemes with `γ = 2β` (average acceleration among them) in
 //! two vectors, displacement `u` and velocity `v`, instead of three. With the equation of
@@ -74,6 +79,9 @@ const NEIGHBOURS: usize = 3 + SEPARATOR_ROWS + 3;
 /// the same order, with exact zeros where a row has no such neighbour).
 type Separators = [LaneVector; SEPARATOR_ROWS];
 
+/// Values of a partition row for its first or last 3 rows, lane `p` partition `p`'s.
+type EdgeRows = [LaneVector; 3];
+
 /// A rail's Newmark system, advanced as [`NewmarkSystem::predict_and_solve`] and
 /// [`NewmarkSystem::advance`] do, with its solve spread over the lanes (module docs).
 #[derive(Debug, Clone)]
@@ -124,10 +132,16 @@ pub struct PartitionedRail {
     /// below.
     left_rows: std::ops::Range<usize>,
     right_rows: std::ops::Range<usize>,
-    /// `Z_p` by rows: `left[r][k]`, lane `p`, is the column of separator row `k` of the
-    /// separator above partition `p`; `right` that of the separator below.
-    left: Vec<Separators>,
-    right: Vec<Separators>,
+    /// `Z_p = G_p K̂_ps` (module docs) by rows: `left[r][e]`, lane `p`, is row `r` of
+    /// `K̂_pp⁻¹ e_e`, the response to a unit load on the partition's first rows `e = 0, 1, 2`
+    /// (those the separator above couples to); `right` that of its last 3 rows.
+    left: Vec<EdgeRows>,
+    right: Vec<EdgeRows>,
+    /// `K̂` between each of the partitions' first 3 rows and the separator above's rows
+    /// (`first_khat[e][k]`, lane `p`), and between their last 3 rows and the separator below:
+    /// `K̂_ps x_s`, the loads that `G_p` answers.
+    first_khat: [[LaneVector; SEPARATOR_ROWS]; 3],
+    last_khat: [[LaneVector; SEPARATOR_ROWS]; 3],
     /// The solution: the lanes' rows (`rows` lane vectors), then the separators' values
     /// (separator layout).
     x: Vec<LaneVector>,
@@ -320,17 +334,20 @@ impl PartitionedRail {
         };
         // The partitions' edge rows and the separators they neighbour.
         // (Zero outside the band.)
-        let coupling = |i: usize, j: Option<usize>| j.map_or(0.0, |j| m.get(i, j));
-        let couplings = |row: &dyn Fn(usize) -> usize,
+        let couplings = |matrix: &BandMatrix,
+                         row: &dyn Fn(usize) -> usize,
                          sep: &dyn Fn(usize, usize) -> Option<usize>| {
             std::array::from_fn(|e| {
-                std::array::from_fn(|k| lane_vector(&|p| coupling(starts[p] + row(e), sep(p, k))))
+                std::array::from_fn(|k| {
+                    lane_vector(&|p| sep(p, k).map_or(0.0, |j| matrix.get(starts[p] + row(e), j)))
+                })
             })
         };
-        let first = couplings(&|e| e, &|p, k| {
-            p.checked_sub(1).and_then(|a| separator_row(a, k))
-        });
-        let last = couplings(&|e| rows - 3 + e, &separator_row);
+        let above = |p: usize, k: usize| p.checked_sub(1).and_then(|a| separator_row(a, k));
+        let first = couplings(m, &|e| e, &above);
+        let last = couplings(m, &|e| rows - 3 + e, &separator_row);
+        let first_khat = couplings(&effective, &|e| e, &above);
+        let last_khat = couplings(&effective, &|e| rows - 3 + e, &separator_row);
         // Separator `p`'s neighbours in the rail's order.
         let neighbour = |p: usize, t: usize| match t {
             0..3 => Some(starts[p] + rows - 3 + t),
@@ -384,6 +401,25 @@ impl PartitionedRail {
                 }
             }
         }
+        // G_p: the partitions' responses to unit loads on their first and last 3 rows.
+        let mut g_left = vec![[LaneVector::ZERO; 3]; rows];
+        let mut g_right = vec![[LaneVector::ZERO; 3]; rows];
+        for (p, factor) in factors.iter().enumerate() {
+            let sides = [
+                (p > 0, 0, &mut g_left),
+                (p + 1 < LANES, rows - 3, &mut g_right),
+            ];
+            for (_, offset, target) in sides.into_iter().filter(|side| side.0) {
+                for e in 0..3 {
+                    let mut g = vec![0.0; rows];
+                    g[offset + e] = 1.0;
+                    factor.solve_in_place(&mut g);
+                    for (row, &value) in target.iter_mut().zip(&g) {
+                        bytemuck::cast_mut::<_, [f64; LANES]>(&mut row[e])[p] = value;
+                    }
+                }
+            }
+        }
         let mut schur = BandMatrix::zeros(ns, ns.saturating_sub(1));
         for a in 0..ns {
             for bb in 0..=a {
@@ -404,8 +440,9 @@ impl PartitionedRail {
                 (flat(sep_of[j]), out)
             })
             .collect();
-        // Z_p decays away from its separator; rows where every entry is below 1e-20 of the
-        // largest change x by less than 1e-20 of x_s, far below rounding.
+        // Z_p decays away from its separator; rows where every entry is below 1e-17 of the
+        // largest change x by less than 1e-17 of x_s, a tenth of rounding's half unit
+        // (1.1e-16).
         let largest = |z: &[Separators]| {
             z.iter()
                 .flatten()
@@ -415,7 +452,7 @@ impl PartitionedRail {
         let significant = |z: &[Separators], r: usize, of: f64| {
             z[r].iter()
                 .flat_map(|v| v.to_array())
-                .any(|x| x.abs() > 1e-20 * of)
+                .any(|x| x.abs() > 1e-17 * of)
         };
         let (of_left, of_right) = (largest(&left), largest(&right));
         let left_end = (0..rows)
@@ -461,8 +498,10 @@ impl PartitionedRail {
             schur_inverse,
             left_rows: 0..left_end,
             right_rows: right_start..rows,
-            left,
-            right,
+            left: g_left,
+            right: g_right,
+            first_khat,
+            last_khat,
             x: vec![LaneVector::ZERO; rows + SEPARATOR_ROWS],
             slots,
             advanced: false,
@@ -699,22 +738,33 @@ impl PartitionedRail {
             *rhs = bytemuck::cast(o.sub(fm, fk));
         }
         let rhs: &[f64] = bytemuck::cast_slice(&rhs);
-        let mut sx = [o.zero(); SEPARATOR_ROWS];
-        for (source, column) in &self.schur_inverse {
-            let b = o.splat(rhs[*source]);
-            for (sum, &s) in sx.iter_mut().zip(column) {
-                *sum = o.mul_add(v(s), b, *sum);
+        // Two sums per row, the columns taken in pairs: half the chain's length.
+        let (mut even, mut odd) = ([o.zero(); SEPARATOR_ROWS], [o.zero(); SEPARATOR_ROWS]);
+        for pair in self.schur_inverse.chunks(2) {
+            for (sums, (source, column)) in [&mut even, &mut odd].into_iter().zip(pair) {
+                let b = o.splat(rhs[*source]);
+                for (sum, &s) in sums.iter_mut().zip(column) {
+                    *sum = o.mul_add(v(s), b, *sum);
+                }
             }
         }
-        // x_p = y_p − Z_p x_s.
+        let mut sx = even;
+        for (sx, odd) in sx.iter_mut().zip(odd) {
+            *sx = o.add(*sx, odd);
+        }
+        // x_p = y_p − Z_p x_s = y_p − G_p (K̂_ps x_s).
         let mut sx_above = [o.zero(); SEPARATOR_ROWS];
         for k in 0..SEPARATOR_ROWS {
             sx_above[k] = v(from_above(bytemuck::cast(sx[k])));
         }
+        let (c_left, c_right) = (
+            edge_loads(o, &self.first_khat, &sx_above),
+            edge_loads(o, &self.last_khat, &sx),
+        );
         let (x, tail) = self.x.split_at_mut(rows);
         let x: &mut [O::V] = bytemuck::cast_slice_mut(x);
-        subtract_spike(o, x, &self.left, sx_above, self.left_rows.clone());
-        subtract_spike(o, x, &self.right, sx, self.right_rows.clone());
+        subtract_spike(o, x, &self.left, c_left, self.left_rows.clone());
+        subtract_spike(o, x, &self.right, c_right, self.right_rows.clone());
         // x += w, the part of the solution that needs no solve, on the rows the pass left
         // out (the separators read them without it above).
         let (u, vel): (&[O::V], &[O::V]) =
@@ -745,23 +795,41 @@ impl PartitionedRail {
     }
 }
 
-/// `x[r] −= Σ_k z[r][k] x_s[k]` for the rows `rows`, `z` the rows of `Z_p` towards one
-/// separator and `xs` that separator's solution, lane by lane.
+/// `K̂_ps x_s` at the partitions' 3 rows next to a separator: `khat` their couplings to its
+/// rows, `xs` its solution. (A function, not a closure: a closure is not compiled with the
+/// kernel's instruction set.)
+#[inline(always)]
+fn edge_loads<O: LaneOps>(
+    o: O,
+    khat: &[[LaneVector; SEPARATOR_ROWS]; 3],
+    xs: &[O::V; SEPARATOR_ROWS],
+) -> [O::V; 3] {
+    let v = as_lanes::<O>;
+    let mut c = [o.zero(); 3];
+    for (c, khat) in c.iter_mut().zip(khat) {
+        let (mut even, mut odd) = (o.mul(v(khat[0]), xs[0]), o.mul(v(khat[1]), xs[1]));
+        even = o.mul_add(v(khat[2]), xs[2], even);
+        odd = o.mul_add(v(khat[3]), xs[3], odd);
+        *c = o.add(even, odd);
+    }
+    c
+}
+
+/// `x[r] −= Σ_e g[r][e] c[e]` for the rows `rows`, `g` the rows of `G_p` at one end of the
+/// partitions and `c` the loads `K̂_ps x_s` of the separator there, lane by lane.
 #[inline(always)]
 fn subtract_spike<O: LaneOps>(
     o: O,
     x: &mut [O::V],
-    z: &[Separators],
-    xs: [O::V; SEPARATOR_ROWS],
+    g: &[EdgeRows],
+    c: [O::V; 3],
     rows: std::ops::Range<usize>,
 ) {
-    for (x, z) in x[rows.clone()].iter_mut().zip(&z[rows]) {
-        let z: [O::V; SEPARATOR_ROWS] = bytemuck::cast(*z);
+    for (x, g) in x[rows.clone()].iter_mut().zip(&g[rows]) {
+        let g: [O::V; 3] = bytemuck::cast(*g);
         // Two chains, not one: the rows' sums are short, their latency would show.
-        let (mut even, mut odd) = (*x, o.mul(z[1], xs[1]));
-        even = o.mul_sub(even, z[0], xs[0]);
-        even = o.mul_sub(even, z[2], xs[2]);
-        odd = o.mul_add(z[3], xs[3], odd);
+        let (mut even, odd) = (o.mul_sub(*x, g[0], c[0]), o.mul(g[1], c[1]));
+        even = o.mul_sub(even, g[2], c[2]);
         *x = o.sub(even, odd);
     }
 }
@@ -824,7 +892,8 @@ mod tests {
     #[test]
     fn partitioned_steps_agree_with_the_sequential_solve_to_rounding() {
         let settings = NewmarkSettings::average_acceleration(5e-4).unwrap();
-        // Measured: 1.7e-12 (3.0e-12 with two matrices, session 22; 1.5e-12 with the
+        // Measured: 1.8e-12 (1.7e-12 before `Z_p`'s rank-3 form, session 27; 3.0e-12 with
+        // two matrices, session 22; 1.5e-12 with the
         // three-vector Newmark of session 20), and 3.4e-12 from the other end; 1.5e-1 when
         // the pushes' loads are not handed over.
         assert_agrees(&Case::reference(), settings, 1.0, "the reference rail");
@@ -861,7 +930,8 @@ mod tests {
     /// `P` and `Q`, where average acceleration's `a₃ = 1` would hide a wrong weight. The
     /// bound is the spread of rounding's order (10 × that of the rail numbered from its other
     /// end): the two-vector form is other arithmetic than the sequential three-vector one, not
-    /// only another order of elimination. Measured: 1.9e-12 (1.6e-12 with two matrices)
+    /// only another order of elimination. Measured: 1.8e-12 (1.9e-12 before `Z_p`'s
+    /// rank-3 form, 1.6e-12 with two matrices)
     /// against 1.2e-12; with the weight of average acceleration (`a₃ = 1`) for the step
     /// before's loads instead, 5.1e-2. Schemes with `γ ≠ 2β` are not partitioned.
     #[test]
@@ -878,7 +948,8 @@ mod tests {
 
     /// With dampers on the supports (`D` of the module docs, added to the loads of their
     /// rows), on rows of the partitions and of the separators. Measured: one step 9.8e-16,
-    /// 400 steps 2.1e-12 against 2.3e-12 from the other end; without the dampers' loads on the
+    /// 400 steps 2.0e-12 (2.1e-12 before `Z_p`'s rank-3 form) against 2.3e-12 from the
+    /// other end; without the dampers' loads on the
     /// partitions' rows, 6.0e-3 at the first step, without those on the separators' 1.9e-3.
     #[test]
     fn partitioned_steps_agree_with_dampers_on_the_supports() {
@@ -986,7 +1057,8 @@ mod tests {
     /// bound (1e-15 of the largest displacement; it measured 6.5e-16–7.6e-16 on these rails)
     /// times `1 + |ω_u|`, since the solve's part of the solution is `u − w` (module docs), up
     /// to `1 + |ω_u|` times `u` (1.43 on the reference case), and `w` adds its own rounding.
-    /// Measured with the one-matrix form: 6.5e-16–1.08e-15.
+    /// Measured with the one-matrix form: 6.5e-16–1.08e-15 (8.7e-16–1.08e-15 with `Z_p`'s
+    /// rank-3 form).
     fn one_step_bound(case: &Case, settings: NewmarkSettings) -> f64 {
         let c = settings.coefficients();
         let beta = case.damping.beta;
