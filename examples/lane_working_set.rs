@@ -126,7 +126,7 @@ fn run_alone(settings: NewmarkSettings) {
     }
     for (k, &s) in spans.iter().enumerate() {
         let n = rails[k].structure.mass.size();
-        let rows = parts[k].solution().0.len() / LANES - 4;
+        let rows = parts[k].rows_per_partition();
         println!(
             "run alone, {s:4} spans, {n:5} unknowns, {rows:4} rows per partition: {:6.3} µs per step, {:5.2} ns per partition row",
             best[k] * 1e6,

@@ -532,6 +532,11 @@ impl PartitionedRail {
         self.advance_in_place(loads);
     }
 
+    /// Rows of each partition (lane).
+    pub fn rows_per_partition(&self) -> usize {
+        self.rows
+    }
+
     /// The solution of the last step, laid out as the lanes hold it, and where row `i` of the
     /// rail is in it (`slots[i]`). Change it before [`Self::advance_in_place`] to add the
     /// response to the contact forces.
